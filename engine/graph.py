@@ -21,6 +21,7 @@ class Graph:
     nodes: dict[str, Node]
     order: list[str]
     port_types: dict[tuple[str, str], PortType] = field(default_factory=dict)
+    running_modes: dict[str, str] = field(default_factory=dict)   # node id -> "image" | "video"
 
     @property
     def mode(self) -> str:
@@ -85,7 +86,22 @@ def build_graph(spec: GraphSpec | dict, registry: Registry | None = None,
     if errors:
         raise GraphErrors(errors) if len(errors) > 1 else errors[0]
     nodes = {node_id: classes[node_id](node_id, configs[node_id]) for node_id in order}
-    return Graph(spec=spec, nodes=nodes, order=order, port_types=port_types)
+    return Graph(spec=spec, nodes=nodes, order=order, port_types=port_types,
+                 running_modes=_running_modes(spec, order, classes))
+
+
+def _running_modes(spec: GraphSpec, order: list[str], classes: dict[str, type[Node]]) -> dict[str, str]:
+    """"image" for a node whose every upstream source emits stills, else "video" (one video source is enough)."""
+    modes: dict[str, str] = {}
+    nodes = {n.id: n for n in spec.nodes}
+    for node_id in order:
+        cls = classes[node_id]
+        if issubclass(cls, Source):
+            modes[node_id] = getattr(cls, "running_mode", "video")
+            continue
+        upstream = [modes.get(w.node, "video") for p, w in nodes[node_id].inputs.items() if not cls.inputs[p].side]
+        modes[node_id] = "image" if upstream and all(m == "image" for m in upstream) else "video"
+    return modes
 
 
 def _check_inputs(spec: GraphSpec, node: NodeSpec, classes: dict[str, type[Node]]) -> list[GraphError]:

@@ -9,3 +9,8 @@ hookimpl = pluggy.HookimplMarker("facegraph")
 @hookspec
 def facegraph_node_types():
     """Return a list of Node subclasses this plugin provides."""
+
+
+@hookspec
+def facegraph_regressors():
+    """Return a list of stage-1 Regressor subclasses (plugins/face/regressor.py); each becomes a node and a `rig train --regressor`."""

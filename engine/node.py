@@ -71,6 +71,9 @@ class NodeContext:
     count_error: Callable[..., None] = lambda exc, seq=None: None
     # The input ports wired in this graph, e.g. to tell an optional input's absence at open()
     connected: frozenset[str] = frozenset()
+    # "image" when every source upstream emits unrelated stills (source.image), else "video":
+    # MediaPipe's running modes; a node keeps no state from one still to the next in image mode
+    running_mode: str = "video"
 
 
 class Node:
@@ -135,7 +138,10 @@ class Source(Node):
 
     The runtime stops pulling when the graph is asked to stop; long waits inside
     `produce` should use `self.ctx.sleep(seconds)`, which returns False once stopping.
+    `running_mode` "image" declares that successive packets are unrelated stills.
     """
+
+    running_mode: ClassVar[str] = "video"
 
     def produce(self) -> Iterator[Packet | dict[str, Packet]]:
         raise NotImplementedError

@@ -31,6 +31,7 @@ BUILTIN_PLUGINS: tuple[str, ...] = (
     "facegraph.plugins.face.blendshapes_node",
     "facegraph.plugins.face.deep3d",
     "facegraph.plugins.face.tddfa",
+    "facegraph.plugins.face.geometry_regressor",
     "facegraph.plugins.filters.one_euro",
     "facegraph.plugins.filters.ema",
     "facegraph.plugins.filters.remap",
@@ -63,6 +64,7 @@ class Registry:
 
     types: dict[str, type[Node]] = field(default_factory=dict)
     origin: dict[str, str] = field(default_factory=dict)
+    regressors: dict[str, type] = field(default_factory=dict)   # stage 1 by short name (rig train --regressor)
     failed: list[FailedPlugin] = field(default_factory=list)
 
     def add(self, node_cls: type[Node], plugin: str) -> None:
@@ -78,6 +80,32 @@ class Registry:
                               f"and by plugin '{plugin}'")
         self.types[name] = node_cls
         self.origin[name] = plugin
+
+    def add_regressor(self, regressor_cls: type, plugin: str) -> None:
+        """A stage-1 regressor: its node `regressor.<name>` and its `rig train --regressor` entry."""
+        from facegraph.plugins.face.regressor import Regressor, regressor_node
+
+        if not (isinstance(regressor_cls, type) and issubclass(regressor_cls, Regressor)):
+            raise PluginError(f"plugin '{plugin}': facegraph_regressors returned {regressor_cls!r}, "
+                              "expected Regressor subclasses")
+        name = getattr(regressor_cls, "name", "")
+        if not name or not name.replace("_", "").isalnum():
+            raise PluginError(f"plugin '{plugin}': {regressor_cls.__name__} has name {name!r}, "
+                              "expected a word such as 'blendshapes'")
+        try:
+            node_cls = regressor_node(regressor_cls)
+        except TypeError as exc:
+            raise PluginError(f"plugin '{plugin}': {exc}") from None
+        self.add(node_cls, plugin)
+        self.regressors[name] = regressor_cls
+
+    def regressor(self, name: str) -> type:
+        """The regressor called `name` (or `regressor.name`); FacegraphError naming the known ones."""
+        short = name.removeprefix("regressor.")
+        if short not in self.regressors:
+            raise FacegraphError(f"--regressor: unknown stage 1 '{name}'{did_you_mean(short, self.regressors)} "
+                                 f"(known: {', '.join(sorted(self.regressors))})")
+        return self.regressors[short]
 
     def get(self, type_name: str) -> type[Node] | None:
         return self.types.get(type_name)
@@ -119,11 +147,13 @@ def load_registry(builtins: tuple[str, ...] = BUILTIN_PLUGINS, entry_points: boo
             if pm.is_registered(plugin):
                 continue
             pm.register(plugin, name=f"{ep.name} ({package})")
-    for impl in pm.hook.facegraph_node_types.get_hookimpls():
-        result = impl.function()
-        if not isinstance(result, (list, tuple)):
-            raise PluginError(f"plugin '{impl.plugin_name}': facegraph_node_types returned "
-                              f"{type(result).__name__}, expected a list of Node classes")
-        for node_cls in result:
-            registry.add(node_cls, impl.plugin_name)
+    for hook, add in ((pm.hook.facegraph_node_types, registry.add),
+                      (pm.hook.facegraph_regressors, registry.add_regressor)):
+        for impl in hook.get_hookimpls():
+            result = impl.function()
+            if not isinstance(result, (list, tuple)):
+                raise PluginError(f"plugin '{impl.plugin_name}': {hook.name} returned "
+                                  f"{type(result).__name__}, expected a list of classes")
+            for cls in result:
+                add(cls, impl.plugin_name)
     return registry

@@ -275,7 +275,8 @@ class Runtime:
             node = self.graph.nodes[nid]
             ctx = NodeContext(nid, self.graph.mode, self.stop_event.is_set, self._sleep, self.graph.spec.file,
                               count_error=self.runners[nid].count_error,
-                              connected=frozenset(self.graph.spec.node(nid).inputs))
+                              connected=frozenset(self.graph.spec.node(nid).inputs),
+                              running_mode=self.graph.running_modes.get(nid, "video"))
             try:
                 node.ctx = ctx
                 node.open(ctx)

@@ -22,4 +22,5 @@ def test_builtin_plugin_modules_exist():
     import importlib
 
     for name in BUILTIN_PLUGINS:
-        assert hasattr(importlib.import_module(name), "facegraph_node_types"), name
+        module = importlib.import_module(name)
+        assert hasattr(module, "facegraph_node_types") or hasattr(module, "facegraph_regressors"), name

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from facegraph.engine import Field, Input, Node, Output, Schema
-from facegraph.engine.face_values import Expression, FaceExpression, Pose
+from facegraph.engine import Field, Schema
+from facegraph.engine.face_values import FaceExpression, Pose
 from facegraph.engine.hookspecs import hookimpl
-from facegraph.engine.ports import EXPRESSION, LANDMARKS
 
 from . import bundle
 from .blendshapes import NAMES, SET_NAME, Blendshapes
-from .common import LANDMARK_SET, backend_field, model_field, threads_field
+from .common import backend_field, model_field, threads_field
 from .geometry import parse_canonical_face
 from .pose import PoseSolver, euler_degrees
+from .regressor import VIDEO, FaceInput, Regressor
 
 
 def pose_from_matrix(matrix: np.ndarray) -> tuple[Pose, float]:
@@ -24,7 +24,7 @@ def pose_from_matrix(matrix: np.ndarray) -> tuple[Pose, float]:
     return Pose(rotation, matrix[:3, 3], yaw, pitch, roll), scale
 
 
-class BlendshapesRegressor(Node):
+class BlendshapesRegressor(Regressor):
     """52 ARKit-style blendshape scores (MediaPipe's model) and head pose per face, from landmarks.
 
     The model reads 146 of the 478 landmarks, not pixels. Pose: the canonical face fitted
@@ -32,9 +32,9 @@ class BlendshapesRegressor(Node):
     in degrees decompose R = Rz(roll) Ry(yaw) Rx(pitch); translation in cm.
     """
 
-    type_name = "regressor.blendshapes"
-    inputs = {"landmarks": Input(LANDMARKS.of(LANDMARK_SET), "478-point landmarks (landmarks.facemesh)")}
-    outputs = {"expression": Output(EXPRESSION.of(SET_NAME), "52 scores in [0, 1] + pose per face")}
+    name = "blendshapes"
+    needs = ("landmarks",)
+    coefficient_set = SET_NAME
     config_schema = Schema(
         pose=Field(bool, True, "also fit the head pose"),
         threads=threads_field(),
@@ -42,29 +42,38 @@ class BlendshapesRegressor(Node):
         model=model_field(),
     )
 
-    def open(self, ctx):
-        super().open(ctx)
-        c = self.config
-        self.model = Blendshapes(bundle.load(c.model, bundle.BLENDSHAPES, c.threads, c.backend))
-        self.solver = PoseSolver(parse_canonical_face(bundle.member(c.model, bundle.GEOMETRY))) if c.pose else None
+    @classmethod
+    def names_for(cls, config) -> tuple[str, ...]:
+        return tuple(NAMES)
 
-    def process(self, packets):
-        landmarks = packets["landmarks"].value
-        w, h = landmarks.image_size
-        faces = []
-        for face in landmarks.faces:
-            if face.points.shape[0] != 478:
-                raise ValueError(f"expected 478 landmarks, found {face.points.shape[0]}")
-            scores = self.model.scores(face.points)
-            pose = meta = None
-            if self.solver is not None:
-                normalised = np.asarray(face.points, np.float64) / (w, h, w)
-                pose, scale = pose_from_matrix(self.solver.matrix(normalised, w, h))
-                meta = {"scale": scale}
-            faces.append(FaceExpression(NAMES, scores, pose, face.track_id, meta or {}))
-        return Expression(tuple(faces), SET_NAME, (w, h))
+    def __init__(self, config, mode=VIDEO, node_id=""):
+        super().__init__(config, mode, node_id)
+        self.model = Blendshapes(bundle.load(config.model, bundle.BLENDSHAPES, config.threads, config.backend))
+        self.pose = HeadPose(config.model) if config.pose else None
+
+    def run(self, face: FaceInput) -> FaceExpression:
+        points = face.landmarks.points
+        if points.shape[0] != 478:
+            raise ValueError(f"expected 478 landmarks, found {points.shape[0]}")
+        scores = self.model.scores(points)
+        pose, meta = self.pose(points, face.image_size) if self.pose is not None else (None, {})
+        return FaceExpression(NAMES, scores, pose, face.track_id, meta)
+
+
+class HeadPose:
+    """Head pose of pixel landmarks: the canonical face fitted by MediaPipe's geometry pipeline."""
+
+    def __init__(self, model: str = ""):
+        self.solver = PoseSolver(parse_canonical_face(bundle.member(model, bundle.GEOMETRY)))
+
+    def __call__(self, points: np.ndarray, image_size: tuple[int, int]) -> tuple[Pose, dict]:
+        """(Pose, {"scale": s}) for (478, 3) pixel landmarks of a (width, height) image."""
+        w, h = image_size
+        normalised = np.asarray(points, np.float64) / (w, h, w)
+        pose, scale = pose_from_matrix(self.solver.matrix(normalised, w, h))
+        return pose, {"scale": scale}
 
 
 @hookimpl
-def facegraph_node_types():
+def facegraph_regressors():
     return [BlendshapesRegressor]

@@ -62,3 +62,15 @@ def check_onnx_model(path: str, expected_in: tuple, expected_out: tuple, what: s
     if not outputs or not shape_matches(expected_out, outputs[0]):
         raise ConfigError("model", f"{path}: expected an output of shape {show(expected_out)}, "
                                    f"found {', '.join(show(s) for s in outputs) or 'none'}")
+
+
+def running_mode_field() -> Field:
+    return Field(str, "auto", "image: every frame an unrelated still (no tracking, smoothing or state across "
+                              "frames); video: a stream; auto: image when every upstream source emits stills "
+                              "(source.image), else video", choices=("auto", "image", "video"))
+
+
+def resolve_running_mode(config, ctx) -> str:
+    """The node's effective running mode: its config, or the graph's (ctx.running_mode) for auto."""
+    mode = getattr(config, "running_mode", "auto")
+    return getattr(ctx, "running_mode", "video") if mode == "auto" else mode

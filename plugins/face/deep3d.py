@@ -16,14 +16,14 @@ import math
 import cv2
 import numpy as np
 
-from facegraph.engine import Field, Input, Node, Output, Schema
-from facegraph.engine.face_values import Expression, FaceExpression, Pose
+from facegraph.engine import Field, Schema
+from facegraph.engine.face_values import FaceExpression, Pose
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.inference import load_model
-from facegraph.engine.ports import EXPRESSION, FRAME, LANDMARKS
 
-from .common import LANDMARK_SET, check_onnx_model, threads_field
+from .common import check_onnx_model, threads_field
 from .crops import check_frame, to_rgb_tensor
+from .regressor import VIDEO, FaceInput, Regressor
 
 SET_NAME = "deep3d.exp64"
 NAMES = tuple(f"exp_{i:02d}" for i in range(64))
@@ -93,17 +93,16 @@ def rotation_xyz(angles: np.ndarray) -> np.ndarray:
     return rz @ ry @ rx
 
 
-class Deep3DRegressor(Node):
+class Deep3DRegressor(Regressor):
     """64 expression coefficients + pose per face from Deng et al.'s ResNet-50 (your ONNX export).
 
     Identity (80), texture (80) and lighting (27) coefficients are in each face's `meta`.
     Pose: yaw = y angle, pitch = x angle, roll = z angle (degrees); translation as the model's.
     """
 
-    type_name = "regressor.deep3d"
-    inputs = {"frame": Input(FRAME, "image: BGR, gray or BGRA uint8"),
-              "landmarks": Input(LANDMARKS.of(LANDMARK_SET), "478-point landmarks to align the face")}
-    outputs = {"expression": Output(EXPRESSION.of(SET_NAME), "exp_00..exp_63 + pose per face")}
+    name = "deep3d"
+    needs = ("frame", "landmarks")
+    coefficient_set = SET_NAME
     config_schema = Schema(
         model=Field(str, doc="ONNX export of Deep3DFaceRecon's R-Net: 1x3x224x224 RGB [0, 1] -> 257"),
         threads=threads_field(),
@@ -113,28 +112,27 @@ class Deep3DRegressor(Node):
     def check_config(cls, config) -> None:
         check_onnx_model(config.model, INPUT_SHAPE, OUTPUT_SHAPE, "a Deep3DFaceRecon (1x3x224x224 -> 257)")
 
-    def open(self, ctx):
-        super().open(ctx)
-        self.net = load_model(self.config.model, threads=self.config.threads, backend="onnx")
+    @classmethod
+    def names_for(cls, config) -> tuple[str, ...]:
+        return NAMES
 
-    def process(self, packets):
-        frame = check_frame(packets["frame"].value)
-        landmarks = packets["landmarks"].value
-        faces = []
-        for face in landmarks.faces:
-            coeffs = np.asarray(self.net.run(align(frame, face.points))[0], np.float64).reshape(-1)
-            if coeffs.size != 257 or not np.isfinite(coeffs).all():
-                raise ValueError(f"model gave {coeffs.size} values (expected 257 finite ones)")
-            angles = coeffs[224:227]
-            pose = Pose(rotation_xyz(angles), coeffs[254:257], math.degrees(angles[1]),
-                        math.degrees(angles[0]), math.degrees(angles[2]))
-            meta = {"identity": coeffs[0:80].astype(np.float32), "texture": coeffs[144:224].astype(np.float32),
-                    "lighting": coeffs[227:254].astype(np.float32)}
-            faces.append(FaceExpression(NAMES, coeffs[80:144], pose, face.track_id, meta))
-        return Expression(tuple(faces), SET_NAME, landmarks.image_size)
+    def __init__(self, config, mode=VIDEO, node_id=""):
+        super().__init__(config, mode, node_id)
+        self.net = load_model(config.model, threads=config.threads, backend="onnx")
+
+    def run(self, face: FaceInput) -> FaceExpression:
+        frame = check_frame(face.frame)
+        coeffs = np.asarray(self.net.run(align(frame, face.landmarks.points))[0], np.float64).reshape(-1)
+        if coeffs.size != 257 or not np.isfinite(coeffs).all():
+            raise ValueError(f"{self.config.model}: gave {coeffs.size} values (expected 257 finite ones)")
+        angles = coeffs[224:227]
+        pose = Pose(rotation_xyz(angles), coeffs[254:257], math.degrees(angles[1]),
+                    math.degrees(angles[0]), math.degrees(angles[2]))
+        meta = {"identity": coeffs[0:80].astype(np.float32), "texture": coeffs[144:224].astype(np.float32),
+                "lighting": coeffs[227:254].astype(np.float32)}
+        return FaceExpression(NAMES, coeffs[80:144], pose, face.track_id, meta)
 
 
 @hookimpl
-def facegraph_node_types():
+def facegraph_regressors():
     return [Deep3DRegressor]
-

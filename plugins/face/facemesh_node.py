@@ -12,7 +12,9 @@ older or newer frame than the one being tracked.
 The plain wiring `detector.blazeface` -> `faces` is always correct too: detections then
 arrive for every frame (joined by seq) and are used, as above, only when a face slot is
 free, so the result equals the unwired node's; only the detector's time is not saved.
-`tracking: false` crops every frame from its detections (MediaPipe's IMAGE mode).
+`tracking: false` crops every frame from its detections. In image mode (`running_mode`, by
+default that of the graph: image when the frames are stills from source.image) every frame is
+read alone, as MediaPipe's IMAGE running mode does: detection, no tracking, no smoothing.
 
 Smoothing (on by default while tracking): MediaPipe's VIDEO-mode One-Euro filter on the
 output landmarks, timed by each frame's `t` (a file's media time, a camera's capture
@@ -35,7 +37,7 @@ from facegraph.engine.ports import FACES, FRAME, LANDMARKS
 
 from . import bundle
 from .blazeface import BlazeFace, Detection
-from .common import LANDMARK_SET, backend_field, model_field, threads_field
+from .common import LANDMARK_SET, backend_field, model_field, resolve_running_mode, running_mode_field, threads_field
 from .crops import check_frame
 from .facemesh import FaceMesh, FaceTracker
 
@@ -56,6 +58,7 @@ class FaceMeshNode(Node):
         tracking=Field(bool, True, "crop from the last frame's landmarks; false = from detections every frame"),
         min_presence=Field(float, 0.5, "a face whose presence drops below this is lost", min=0, max=1),
         smoothing=Field(bool, True, "MediaPipe's One-Euro landmark smoothing while tracking (uses packet t)"),
+        running_mode=running_mode_field(),
         min_score=Field(float, 0.5, "detection confidence of the built-in detector (faces unconnected)",
                         min=0, max=1),
         threads=threads_field(),
@@ -66,8 +69,9 @@ class FaceMeshNode(Node):
     def open(self, ctx):
         super().open(ctx)
         c = self.config
+        video = resolve_running_mode(c, ctx) == "video"
         self.tracker = FaceTracker(FaceMesh(bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend)),
-                                   c.max_faces, c.min_presence, c.tracking, smoothing=c.smoothing)
+                                   c.max_faces, c.min_presence, c.tracking and video, smoothing=c.smoothing and video)
         # loaded here, not on the first frame, so a live graph's first frame is not late
         self._detector = None if "faces" in ctx.connected else BlazeFace(
             bundle.load(c.model, bundle.DETECTOR, c.threads, c.backend), c.min_score, max_faces=c.max_faces)

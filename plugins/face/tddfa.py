@@ -20,14 +20,14 @@ import os
 import cv2
 import numpy as np
 
-from facegraph.engine import ConfigError, Field, Input, Node, NodeError, Output, Schema
-from facegraph.engine.face_values import Expression, FaceExpression, Pose
+from facegraph.engine import ConfigError, Field, NodeError, Schema
+from facegraph.engine.face_values import FaceExpression, Pose
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.inference import load_model
-from facegraph.engine.ports import EXPRESSION, FACES, FRAME
 
 from .common import check_onnx_model, threads_field
 from .crops import check_frame
+from .regressor import VIDEO, FaceInput, Regressor
 
 SET_NAME = "tddfa.exp10"
 NAMES = tuple(f"exp_{i:02d}" for i in range(10))
@@ -109,16 +109,15 @@ def load_mean_std(path: str) -> tuple[np.ndarray, np.ndarray]:
     return mean, std
 
 
-class TddfaRegressor(Node):
+class TddfaRegressor(Regressor):
     """10 expression coefficients + pose per face from 3DDFA_V2 (your ONNX export and mean/std file).
 
     Shape (40) coefficients and the pose scale are in each face's `meta`.
     """
 
-    type_name = "regressor.tddfa"
-    inputs = {"frame": Input(FRAME, "image: BGR, gray or BGRA uint8"),
-              "faces": Input(FACES, "face boxes (detector.blazeface)")}
-    outputs = {"expression": Output(EXPRESSION.of(SET_NAME), "exp_00..exp_09 + pose per face")}
+    name = "tddfa"
+    needs = ("frame", "faces")
+    coefficient_set = SET_NAME
     config_schema = Schema(
         model=Field(str, doc="ONNX export of 3DDFA_V2: 1x3x120x120 -> 62 parameters"),
         mean_std=Field(str, doc="the model's parameter mean/std, .npz or .json (62 each)"),
@@ -130,29 +129,29 @@ class TddfaRegressor(Node):
         check_onnx_model(config.model, INPUT_SHAPE, OUTPUT_SHAPE, "a 3DDFA_V2 (1x3x120x120 -> 62)")
         load_mean_std(config.mean_std)
 
-    def open(self, ctx):
-        super().open(ctx)
+    @classmethod
+    def names_for(cls, config) -> tuple[str, ...]:
+        return NAMES
+
+    def __init__(self, config, mode=VIDEO, node_id=""):
+        super().__init__(config, mode, node_id)
         try:
-            self.mean, self.std = load_mean_std(self.config.mean_std)
+            self.mean, self.std = load_mean_std(config.mean_std)
         except ConfigError as exc:
             raise NodeError(str(exc)) from None
-        self.net = load_model(self.config.model, threads=self.config.threads, backend="onnx")
+        self.net = load_model(config.model, threads=config.threads, backend="onnx")
 
-    def process(self, packets):
-        frame = check_frame(packets["frame"].value)
-        detections = packets["faces"].value
-        faces = []
-        for face in detections.faces:
-            raw = np.asarray(self.net.run(crop_input(frame, roi_from_box(face.box)))[0], np.float64).reshape(-1)
-            if raw.size != 62 or not np.isfinite(raw).all():
-                raise ValueError(f"model gave {raw.size} values (expected 62 finite ones)")
-            params = raw * self.std + self.mean
-            pose, scale = pose_from_params(params)
-            meta = {"shape": params[12:52].astype(np.float32), "scale": scale}
-            faces.append(FaceExpression(NAMES, params[52:62], pose, face.track_id, meta))
-        return Expression(tuple(faces), SET_NAME, detections.image_size)
+    def run(self, face: FaceInput) -> FaceExpression:
+        frame = check_frame(face.frame)
+        raw = np.asarray(self.net.run(crop_input(frame, roi_from_box(face.detection.box)))[0], np.float64).reshape(-1)
+        if raw.size != 62 or not np.isfinite(raw).all():
+            raise ValueError(f"{self.config.model}: gave {raw.size} values (expected 62 finite ones)")
+        params = raw * self.std + self.mean
+        pose, scale = pose_from_params(params)
+        meta = {"shape": params[12:52].astype(np.float32), "scale": scale}
+        return FaceExpression(NAMES, params[52:62], pose, face.track_id, meta)
 
 
 @hookimpl
-def facegraph_node_types():
+def facegraph_regressors():
     return [TddfaRegressor]

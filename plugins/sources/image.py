@@ -64,10 +64,12 @@ class ImageSource(Source):
     Files are read in natural sorted order (frame2 before frame10); a folder contributes the files
     with an image extension. The whole list is emitted `repeat` times (0 = forever: a still image
     for a live graph). A file that cannot be decoded is skipped with a counted error naming it.
-    `seq` counts emitted frames; `t` is the time each was emitted.
+    `seq` counts emitted frames; `t` is the time each was emitted. The graph runs downstream
+    nodes in image mode (MediaPipe's IMAGE running mode): each image is read as if alone.
     """
 
     type_name = "source.image"
+    running_mode = "image"   # unrelated stills: nothing downstream tracks or smooths across them
     outputs = {"frame": Output(FRAME, "HxWx3 uint8, BGR (OpenCV order)")}
     config_schema = Schema(
         path=Field(str, doc="an image file, a folder of images, or a glob such as shots/*.png"),

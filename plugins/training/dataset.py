@@ -56,7 +56,7 @@ def check_geometric(rig) -> None:
 
 
 def neutral_offset(rig, renderer, stage1: Stage1) -> np.ndarray:
-    """(478, 2) tracker landmarks minus projected landmark vertices on the neutral render.
+    """(478, 3) tracker landmarks minus projected landmark vertices on the neutral render.
 
     The face mesh model does not put its points exactly on the mesh vertices (a few pixels,
     mostly a fixed pattern); adding this offset to every projected sample removes the fixed part.
@@ -66,15 +66,20 @@ def neutral_offset(rig, renderer, stage1: Stage1) -> np.ndarray:
     if not faces:
         raise FacegraphError(f"{rig.path}: the tracker finds no face on the neutral render; the geometric fast path "
                              "needs one (check the rig's framing with `facegraph rig render`)")
-    return faces[0].landmarks[:, :2] * renderer.size - landmark_pixels(rig, renderer, neutral)[:, :2]
+    return faces[0].landmarks * renderer.size - landmark_pixels(rig, renderer, neutral)
 
 
 def landmark_pixels(rig, renderer, weights: np.ndarray) -> np.ndarray:
-    """(478, 3) image positions of the rig's landmark vertices at `weights` (the renderer's camera)."""
+    """(478, 3) image positions of the rig's landmark vertices at `weights` (the renderer's camera).
+
+    z is in the face mesh's convention (pixels, smaller = nearer the camera), not the camera's.
+    """
     ids = np.asarray(rig.landmarks.vertices)
     geometry = rig.geometry()
     flat = np.asarray(weights, np.float32) @ geometry.deltas[:, ids].reshape(len(geometry.deltas), -1)
-    return renderer.camera.project(geometry.neutral[ids] + flat.reshape(len(ids), 3))
+    points = renderer.camera.project(geometry.neutral[ids] + flat.reshape(len(ids), 3))
+    points[:, 2] *= -1.0
+    return points
 
 
 # --- the render pool: one renderer + stage 1 per worker process ------------------------------
@@ -86,8 +91,11 @@ def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str) -> None
     from facegraph.plugins.rigs.rig import load_rig
 
     rig = load_rig(rig_path)
-    _worker["renderer"] = Renderer.for_rig(rig, size)
-    _worker["stage1"] = Stage1(info, model)
+    renderer = Renderer.for_rig(rig, size)
+    stage1 = Stage1(info, model)
+    if stage1.takes_neutral:
+        stage1.use_neutral(renderer.render(np.zeros(len(rig.names), np.float32)))  # the rig's own neutral
+    _worker["renderer"], _worker["stage1"] = renderer, stage1
 
 
 def _render_chunk(task: tuple[int, np.ndarray]) -> tuple[int, np.ndarray, np.ndarray]:
@@ -143,10 +151,15 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
         if route == "geometric":
             check_geometric(rig)
             renderer = Renderer.for_rig(rig, size)
+            if stage1.takes_neutral:
+                stage1.use_neutral(renderer.render(np.zeros(len(rig.names), np.float32)))
             offset = neutral_offset(rig, renderer, stage1)
+        elif stage1.takes_neutral:
+            stage1.use_neutral(maya.render(np.zeros(len(rig.names), np.float32)))
         for i, w in enumerate(weights):
             if route == "geometric":
-                coefficients = stage1.from_landmarks(landmark_pixels(rig, renderer, w)[:, :2] + offset)
+                coefficients = stage1.from_landmarks(landmark_pixels(rig, renderer, w) + offset,
+                                                     (renderer.size, renderer.size))
             else:
                 coefficients = stage1.from_image(maya.render(w))
             if coefficients is not None:

@@ -1,134 +1,152 @@
-"""The frozen stage 1 used to build training data: image (or landmarks) -> expression coefficients.
+"""The frozen stage 1 used to build training data: the face pipeline in image mode, then a regressor.
 
-    stage1 = Stage1.create("blendshapes")          # or "regressor.blendshapes"
-    coefficients = stage1.from_image(frame_bgr)    # (52,) float32, or None when no face is found
-    info = resolve("deep3d", model="deep3d.onnx")   # user ONNX regressors, same preprocessing as their nodes
-    coefficients = stage1.from_landmarks(points)   # (478, >=2) image pixels -> (52,)
+    info = resolve("geometry")                       # any registered regressor (facegraph_regressors hook)
+    stage1 = Stage1(info)
+    stage1.use_neutral(neutral_render)               # regressors that read offsets from a neutral face
+    coefficients = stage1.from_image(frame_bgr)      # (len(info.names),) float32, or None: no face
+    coefficients = stage1.from_landmarks(points)     # (478, 3) pixels -> the same (landmark regressors)
 
-`coefficient_set` and `names` are exactly what the matching graph node emits (the
-Expression's set name and coefficient names), so a mapper trained here is accepted by
-mapper.mlp wired after that node. Image mode runs the detector on every frame (no tracking:
-every training render is a new, unrelated face), as the graph's `tracking: false` does.
+The regressor is the very object its graph node runs (plugins/face/regressor.py), with the
+same config, so `coefficient_set` and `names` are exactly what the node emits and a mapper
+trained here is accepted by mapper.mlp wired after that node. Every training render is an
+unrelated still: image mode, detection on every frame, no tracking, no smoothing.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from facegraph.engine.errors import FacegraphError, did_you_mean
-
-REGRESSORS = {"blendshapes": "regressor.blendshapes", "deep3d": "regressor.deep3d", "tddfa": "regressor.tddfa"}
-LANDMARK_ONLY = "regressor.blendshapes"  # the one stage 1 that reads landmarks, not pixels
+from facegraph.engine.errors import ConfigError, FacegraphError
 
 
 @dataclass(frozen=True)
 class Stage1Info:
-    name: str               # graph node type, e.g. regressor.blendshapes
-    coefficient_set: str    # Expression set name, e.g. mediapipe.blendshapes52
+    """A checked stage-1 choice: picklable, so worker processes rebuild the same regressor."""
+
+    short: str                  # e.g. geometry
+    coefficient_set: str        # Expression set name, e.g. facegraph.geometry478
     names: tuple[str, ...]
-    model: str = ""         # the user's ONNX export (deep3d, tddfa)
-    mean_std: str = ""      # 3DDFA_V2's parameter mean/std file
+    config: dict = field(default_factory=dict)   # the regressor's config values given
+
+    @property
+    def name(self) -> str:
+        """The graph node type, e.g. regressor.geometry."""
+        return f"regressor.{self.short}"
+
+    def regressor_class(self):
+        from facegraph.engine.registry import load_registry
+
+        return load_registry().regressor(self.short)
 
 
-def resolve(name: str, model: str = "", mean_std: str = "") -> Stage1Info:
-    """Check a --regressor value (and the user model it needs) without running anything.
+def resolve(name: str, model: str = "", mean_std: str = "", **config) -> Stage1Info:
+    """Check a --regressor value and its config (models exist, shapes fit) without running anything.
 
-    deep3d and tddfa are the graph nodes' own preprocessing and checks: the same ONNX
-    shape validation, the same 5-point alignment or box crop, so a mapper trained here
-    sees exactly what the node emits in a graph.
+    `model` and `mean_std` are the regressor's config fields of those names (the user's ONNX
+    export for deep3d / tddfa); `config` sets any other field of the regressor's schema.
     """
-    short = name.removeprefix("regressor.")
-    if short not in REGRESSORS:
-        known = ", ".join(REGRESSORS)
-        raise FacegraphError(f"--regressor: unknown stage 1 '{name}'{did_you_mean(short, REGRESSORS)} (known: {known})")
-    if short == "blendshapes":
-        from facegraph.plugins.face.blendshapes import NAMES, SET_NAME
+    from facegraph.engine.registry import load_registry
 
-        return Stage1Info(REGRESSORS[short], SET_NAME, tuple(NAMES))
-    if not model:
-        raise FacegraphError(f"--regressor {short}: needs --regressor-model (your ONNX export)")
-    from facegraph.engine.errors import ConfigError
-
+    cls = load_registry().regressor(name)
+    values = dict(config)
+    for key, value in (("model", model), ("mean_std", mean_std)):
+        if value:
+            values[key] = value
+    fields = cls.config_schema.fields
     try:
-        if short == "deep3d":
-            from facegraph.plugins.face import deep3d as module
-
-            check_onnx = (module.INPUT_SHAPE, module.OUTPUT_SHAPE, "a Deep3DFaceRecon (1x3x224x224 -> 257)")
-        else:
-            from facegraph.plugins.face import tddfa as module
-
-            if not mean_std:
-                raise FacegraphError("--regressor tddfa: needs --mean-std (the model's parameter mean/std file)")
-            module.load_mean_std(mean_std)
-            check_onnx = (module.INPUT_SHAPE, module.OUTPUT_SHAPE, "a 3DDFA_V2 (1x3x120x120 -> 62)")
-        from facegraph.plugins.face.common import check_onnx_model
-
-        check_onnx_model(model, *check_onnx)
+        if "model" in fields and fields["model"].required and not model:
+            raise ConfigError("model", "needs --regressor-model (your ONNX export)")
+        if "mean_std" in fields and fields["mean_std"].required and not mean_std:
+            raise ConfigError("mean_std", "needs --mean-std (the model's parameter mean/std file)")
+        checked = cls.config(**values)
     except ConfigError as exc:
-        raise FacegraphError(f"--regressor {short}: {exc.message}") from None
-    return Stage1Info(REGRESSORS[short], module.SET_NAME, tuple(module.NAMES), model, mean_std)
+        raise FacegraphError(f"--regressor {cls.name}: {exc.message}") from None
+    return Stage1Info(cls.name, cls.set_name(checked), cls.names_for(checked), values)
 
 
 class Stage1:
-    """The frozen stage 1 on one thread: the face mesh tracker, then the chosen regressor."""
+    """The frozen stage 1 on one thread: the face mesh in image mode, then the chosen regressor."""
 
     def __init__(self, info: Stage1Info, model: str = ""):
-        from facegraph.engine.inference import load_model
         from facegraph.plugins.face.pipeline import FaceLandmarker
+        from facegraph.plugins.face.regressor import IMAGE
 
+        cls = info.regressor_class()
         self.info = info
+        self.needs = cls.needs
         self.tracker = FaceLandmarker(model, threads=1, tracking=False, pose=False, smoothing=False,
-                                      blendshapes=info.name == LANDMARK_ONLY)
-        self.net = load_model(info.model, threads=1, backend="onnx") if info.model else None
-        if info.name == "regressor.tddfa":
-            from facegraph.plugins.face.tddfa import load_mean_std
-
-            self.mean, self.std = load_mean_std(info.mean_std)
+                                      blendshapes=False)
+        self.regressor = cls(cls.config(**info.config), IMAGE)
 
     @classmethod
-    def create(cls, name: str = "blendshapes", model: str = "") -> "Stage1":
-        return cls(resolve(name), model)
+    def create(cls, name: str = "blendshapes", model: str = "", **config) -> "Stage1":
+        return cls(resolve(name, **config), model)
 
     @property
     def names(self) -> tuple[str, ...]:
         return self.info.names
 
-    def from_image(self, frame: np.ndarray) -> np.ndarray | None:
-        """Coefficients of the first face in a BGR image, or None when no face is found."""
-        if self.info.name == "regressor.tddfa":
-            return self._tddfa(frame)
+    @property
+    def takes_neutral(self) -> bool:
+        """True when the regressor reads offsets from a neutral face (give it with use_neutral)."""
+        return type(self.regressor).takes_neutral
+
+    @property
+    def reads_landmarks_only(self) -> bool:
+        return tuple(self.needs) == ("landmarks",)
+
+    def face_input(self, frame: np.ndarray):
+        """The FaceInput of the first face in a BGR image, as the regressor's node would get it; None: no face."""
+        from facegraph.engine.face_values import Face, FaceLandmarks
+        from facegraph.plugins.face.regressor import FaceInput
+
+        h, w = frame.shape[:2]
+        if "landmarks" not in self.needs:
+            detections = self.tracker.detector.detect(frame)
+            if not detections:
+                return None
+            d = detections[0]
+            scale = np.array([w, h], np.float32)
+            face = Face(d.box * np.tile(scale, 2), d.keypoints * scale, d.score)
+            return FaceInput(frame, None, face, (w, h))
         faces = self.tracker.process(frame)
         if not faces:
             return None
-        if self.info.name == LANDMARK_ONLY:
-            return np.asarray(faces[0].blendshapes, np.float32)
-        from facegraph.plugins.face.deep3d import align
-
-        h, w = frame.shape[:2]
         points = faces[0].landmarks * np.array([w, h, w], np.float32)  # normalised -> pixels, as the node gets
-        coefficients = np.asarray(self.net.run(align(frame, points))[0], np.float64).reshape(-1)
-        return self._finite(coefficients, 257)[80:144].astype(np.float32)
+        return FaceInput(frame if "frame" in self.needs else None, FaceLandmarks(points, faces[0].presence), None,
+                         (w, h))
 
-    def _tddfa(self, frame: np.ndarray) -> np.ndarray | None:
-        from facegraph.plugins.face.tddfa import crop_input, roi_from_box
+    def use_neutral(self, frame: np.ndarray) -> None:
+        """The face in `frame` (the rig's neutral render) becomes the regressor's neutral reference."""
+        face = self.face_input(frame)
+        if face is None:
+            raise FacegraphError(f"{self.info.name}: the tracker finds no face on the rig's neutral render "
+                                 "(check the rig's framing with `facegraph rig render`)")
+        self.regressor.use_neutral(face)
 
-        detections = self.tracker.detector.detect(frame)
-        if not detections:
-            return None
-        h, w = frame.shape[:2]
-        box = detections[0].box * np.array([w, h, w, h], np.float32)  # normalised -> pixels, as Faces carry
-        raw = np.asarray(self.net.run(crop_input(frame, roi_from_box(box)))[0], np.float64).reshape(-1)
-        params = self._finite(raw, 62) * self.std + self.mean
-        return params[52:62].astype(np.float32)
+    def from_image(self, frame: np.ndarray) -> np.ndarray | None:
+        """Coefficients of the first face in a BGR image, or None when no face is found or read."""
+        face = self.face_input(frame)
+        return None if face is None else self._run(face)
 
-    def _finite(self, values: np.ndarray, size: int) -> np.ndarray:
-        if values.size != size or not np.isfinite(values).all():
-            raise FacegraphError(f"{self.info.model}: gave {values.size} values (expected {size} finite ones)")
+    def from_landmarks(self, points_px: np.ndarray, size: tuple[int, int] = (256, 256)) -> np.ndarray | None:
+        """Coefficients from landmark pixels (478, 2 or 3): the geometric fast path, landmark regressors only."""
+        from facegraph.engine.face_values import FaceLandmarks
+        from facegraph.plugins.face.regressor import FaceInput
+
+        assert self.reads_landmarks_only, "make_dataset refuses the geometric route for pixel regressors"
+        points = np.asarray(points_px, np.float32)
+        if points.shape[1] == 2:
+            points = np.hstack([points, np.zeros((len(points), 1), np.float32)])
+        return self._run(FaceInput(None, FaceLandmarks(points, 1.0), None, size))
+
+    def _run(self, face) -> np.ndarray | None:
+        try:
+            values = np.asarray(self.regressor.run(face).values, np.float32)
+        except ValueError:
+            return None   # a face the regressor cannot read (degenerate landmarks): counted as no face
+        if values.shape != (len(self.names),):
+            raise FacegraphError(f"{self.info.name}: gave {values.size} values, expected {len(self.names)}")
         return values
-
-    def from_landmarks(self, points_px: np.ndarray) -> np.ndarray:
-        """Blendshape scores from landmark pixels (the geometric fast path; blendshapes only)."""
-        assert self.info.name == LANDMARK_ONLY, "make_dataset refuses the geometric route for pixel regressors"
-        return np.asarray(self.tracker.blendshapes.scores(points_px), np.float32)

@@ -27,7 +27,7 @@ from .export import save_mlp
 from .mlp import MLPConfig, train
 from .progress import Progress
 from .sampling import sample_weights
-from .stage1 import LANDMARK_ONLY, resolve
+from .stage1 import resolve
 
 DATA_VERSION = 1
 
@@ -116,7 +116,7 @@ def _renderer_context(rig, options: DataOptions):
 def make_dataset(rig, options: DataOptions) -> DataSet:
     """Sample weights by the rig's FACS rules and run each through the chosen renderer and stage 1."""
     info = resolve(options.regressor, options.regressor_model, options.mean_std)
-    if options.renderer == "geometric" and info.name != LANDMARK_ONLY:
+    if options.renderer == "geometric" and tuple(info.regressor_class().needs) != ("landmarks",):
         raise FacegraphError(f"--renderer geometric: needs a stage 1 that reads landmarks (blendshapes), "
                              f"not {info.name}, which reads pixels")
     if options.samples < 1:
