@@ -22,6 +22,7 @@ def _render_arguments(parser: argparse.ArgumentParser) -> None:
                                                             "(default: all 0, the neutral)")
     parser.add_argument("-o", "--output", required=True, metavar="OUT.png", help="image file to write")
     parser.add_argument("--size", type=int, default=256, help="image width and height in pixels (default 256)")
+    training_cli.view_arguments(parser)
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -52,7 +53,9 @@ def _render(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.suffix.lower() not in (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"):
         raise FacegraphError(f"-o: expected an image file name (.png, .jpg, ...), found {args.output}")
-    image = Renderer.for_rig(rig, args.size).render(weights)
+    view = training_cli.view_from_args(args)
+    renderer = Renderer.for_rig(rig, args.size)
+    image = renderer.render(weights, view) if view is not None else renderer.render(weights)
     out.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(out), image):
         raise FacegraphError(f"{out}: could not write the image")

@@ -126,8 +126,9 @@ class GeometryRegressor(Regressor):
             except OSError as exc:
                 raise NodeError(f"config 'osc_port': cannot listen on {c.osc_host}:{c.osc_port}: "
                                 f"{exc.strerror or exc}") from None
-        log.info("%s: neutral reference: %s", self.label, self.fixed[0] if self.fixed else
-                 ("generic until 30 faces are seen, then estimated" if self._estimating() else "generic"))
+        if node_id:  # in a graph; Stage1 (training) sets the rig's neutral next
+            log.info("%s: neutral reference: %s", self.label, self.fixed[0] if self.fixed else
+                     ("generic until 30 faces are seen, then estimated" if self._estimating() else "generic"))
 
     def _estimating(self) -> bool:
         return self.config.estimate and self.mode == VIDEO

@@ -31,11 +31,78 @@ def _data_arguments(parser: argparse.ArgumentParser, samples: int, seed: int) ->
     parser.add_argument("--maya-host", default="127.0.0.1", help="Maya command port host (default 127.0.0.1)")
     parser.add_argument("--maya-port", type=int, default=7001, help="Maya command port (default 7001)")
     parser.add_argument("--maya-camera", default=None, help="camera to look through for the playblasts")
+    parser.add_argument("--regressor-config", action="append", default=[], metavar="KEY=VALUE",
+                        help="another config field of the stage-1 regressor (as in its graph node), e.g. "
+                             "scores=true for --regressor geometry; repeatable")
+    parser.add_argument("--sampling", choices=("sparse", "dense"), default="sparse",
+                        help="sparse (default): 1..--max-active shapes at U(0.15, 1) per sample, rule breakers "
+                             "redrawn; dense: the paper's protocol, every shape U(0, 1), rules applied by repair")
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+def view_arguments(parser: argparse.ArgumentParser) -> None:
+    """Camera conditions of a render (plugins/rigs/view.py): head turn, framing, light, background."""
+    group = parser.add_argument_group("camera conditions (default: the rig's frontal render)")
+    for name, unit in (("yaw", "degrees, + turns the face toward the image's right"),
+                       ("pitch", "degrees, + tilts the face down"), ("roll", "degrees, + counter-clockwise"),
+                       ("zoom", "face size relative to the rig's framing"),
+                       ("light-azimuth", "degrees, + lights from the image's right"),
+                       ("light-elevation", "degrees, + lights from above"),
+                       ("light-intensity", "direct light scale (1 = the rig's)"),
+                       ("ambient", "ambient light in [0, 1]")):
+        group.add_argument(f"--{name}", type=float, default=None, help=unit)
+    group.add_argument("--shift", type=float, nargs=2, default=None, metavar=("X", "Y"),
+                       help="move the face by a fraction of the image (x right, y down)")
+    group.add_argument("--background", type=float, nargs=3, default=None, metavar=("R", "G", "B"),
+                       help="background colour, each in [0, 1]")
+
+
+def view_from_args(args: argparse.Namespace):
+    """The View the arguments ask for, or None when none was given (frontal)."""
+    from facegraph.engine.errors import FacegraphError
+    from facegraph.plugins.rigs.view import View
+
+    given = {k: getattr(args, k) for k in ("yaw", "pitch", "roll", "zoom", "light_azimuth", "light_elevation",
+                                          "light_intensity", "ambient", "shift", "background")
+             if getattr(args, k, None) is not None}
+    if not given:
+        return None
+    for key, low, high in (("yaw", -90, 90), ("pitch", -90, 90), ("roll", -180, 180), ("zoom", 0.1, 10),
+                           ("light_intensity", 0, 10), ("ambient", 0, 1)):
+        if key in given and not low <= given[key] <= high:
+            raise FacegraphError(f"--{key.replace('_', '-')}: expected {low}..{high}, found {given[key]}")
+    if "background" in given and not all(0 <= v <= 1 for v in given["background"]):
+        raise FacegraphError(f"--background: expected three values in [0, 1], found {given['background']}")
+    for key in ("shift", "background"):
+        if key in given:
+            given[key] = tuple(given[key])
+    return View(**given)
+
+
+def regressor_config(pairs: list[str]) -> dict:
+    """{key: value} from KEY=VALUE strings, values read as YAML scalars (true, 3, 0.5, text)."""
+    import yaml
+
+    from facegraph.engine.errors import FacegraphError
+
+    out = {}
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep or not key.strip():
+            raise FacegraphError(f"--regressor-config: expected KEY=VALUE, found {pair!r}")
+        try:
+            value = yaml.safe_load(text) if text else ""
+        except yaml.YAMLError:
+            value = text
+        out[key.strip()] = value
+    return out
 
 
 def train_arguments(parser: argparse.ArgumentParser) -> None:
     _data_arguments(parser, 20000, 0)
+    parser.add_argument("--no-augment", action="store_true",
+                        help="render every sample frontal (default: 3 in 4 samples get a random head turn, "
+                             "framing, light and background)")
     parser.add_argument("--out", required=True, metavar="MAPPER.onnx", help="ONNX file to write")
     parser.add_argument("--report", metavar="REPORT.json", help="report file (default: report.json next to --out)")
     parser.add_argument("--save-data", metavar="DATA.npz", help="also save the data set (for ablations, retraining)")
@@ -54,6 +121,9 @@ def train_arguments(parser: argparse.ArgumentParser) -> None:
 
 def eval_arguments(parser: argparse.ArgumentParser) -> None:
     _data_arguments(parser, 1000, 1_000_003)
+    parser.add_argument("--augment", action="store_true",
+                        help="random camera conditions per sample, as training draws them (default: frontal)")
+    view_arguments(parser)
     parser.add_argument("mapper", metavar="MAPPER.onnx", help="mapper file from `facegraph rig train`")
     parser.add_argument("--json", metavar="OUT.json", help="also write the report here")
 
@@ -73,7 +143,8 @@ def _common(args: argparse.Namespace) -> dict:
     return dict(samples=args.samples, seed=args.seed, regressor=args.regressor,
                 regressor_model=args.regressor_model, mean_std=args.mean_std, renderer=args.renderer,
                 size=args.size, workers=args.workers, max_active=args.max_active, maya_host=args.maya_host,
-                maya_port=args.maya_port, maya_camera=args.maya_camera, progress=not args.quiet)
+                maya_port=args.maya_port, maya_camera=args.maya_camera, progress=not args.quiet,
+                regressor_config=regressor_config(args.regressor_config), sampling=args.sampling)
 
 
 def _summary(report: dict) -> str:
@@ -91,7 +162,7 @@ def train(args: argparse.Namespace) -> int:
 
     _check(args)
     rig = load_rig(args.rig)
-    options = TrainOptions(**_common(args), out=args.out, report=args.report, data=args.data,
+    options = TrainOptions(**_common(args), augment=not args.no_augment, out=args.out, report=args.report, data=args.data,
                            save_data=args.save_data, hidden=args.hidden, activation=args.activation,
                            clamp=not args.no_clamp, clamp_gradient=args.clamp_gradient, epochs=args.epochs,
                            patience=args.patience, learning_rate=args.learning_rate, batch_size=args.batch_size)
@@ -109,7 +180,8 @@ def evaluate(args: argparse.Namespace) -> int:
 
     _check(args)
     rig = load_rig(args.rig)
-    report = run_eval(rig, args.mapper, EvalOptions(**_common(args), json=args.json))
+    report = run_eval(rig, args.mapper, EvalOptions(**_common(args), augment=args.augment, view=view_from_args(args),
+                                                    json=args.json))
     json.dump({k: v for k, v in report.items()}, sys.stdout, indent=1)
     print()
     print(_summary(report), file=sys.stderr)

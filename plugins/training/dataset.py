@@ -98,13 +98,13 @@ def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str) -> None
     _worker["renderer"], _worker["stage1"] = renderer, stage1
 
 
-def _render_chunk(task: tuple[int, np.ndarray]) -> tuple[int, np.ndarray, np.ndarray]:
-    start, weights = task
+def _render_chunk(task: tuple[int, np.ndarray, list | None]) -> tuple[int, np.ndarray, np.ndarray]:
+    start, weights, views = task
     renderer, stage1 = _worker["renderer"], _worker["stage1"]
     out = np.full((len(weights), len(stage1.names)), np.nan, np.float32)
     found = np.zeros(len(weights), bool)
     for i, w in enumerate(weights):
-        coefficients = stage1.from_image(renderer.render(w))
+        coefficients = stage1.from_image(renderer.render(w, views[i]) if views else renderer.render(w))
         if coefficients is not None:
             out[i], found[i] = coefficients, True
     return start, out, found
@@ -112,11 +112,14 @@ def _render_chunk(task: tuple[int, np.ndarray]) -> tuple[int, np.ndarray, np.nda
 
 def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "builtin", size: int = 256,
                    workers: int = 2, model: str = "", progress: Callable[[int], None] | None = None,
-                   maya=None) -> Features:
+                   maya=None, views: list | None = None) -> Features:
     """Stage-1 coefficients for every weight row; `progress(done)` is called as samples finish.
 
-    `maya` (route maya) is a MayaRenderer (maya_render.py), already connected.
+    `maya` (route maya) is a MayaRenderer (maya_render.py), already connected. `views` (route
+    builtin): one View per row (head turn, framing, light: rigs/view.py); None renders all frontal.
     """
+    if views is not None and route != "builtin":
+        raise FacegraphError(f"--renderer {route}: renders only frontal (views need --renderer builtin)")
     if route not in ROUTES:
         raise FacegraphError(f"--renderer: expected one of builtin, geometric, maya; found {route!r}")
     started = time.monotonic()
@@ -129,7 +132,7 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
 
         bundle.member(model, bundle.LANDMARKS)  # install / check the model here: one clear line, not a worker traceback
         rig.geometry()                           # the same for a broken geometry file
-        tasks = [(s, weights[s:s + CHUNK]) for s in range(0, n, CHUNK)]
+        tasks = [(s, weights[s:s + CHUNK], views[s:s + CHUNK] if views else None) for s in range(0, n, CHUNK)]
         # spawn, not fork: the parent may hold threads (a test runner, onnxruntime) that fork would copy mid-lock.
         context = multiprocessing.get_context("spawn")
         with context.Pool(workers, _init_worker, (str(rig.path), size, info, model)) as pool:
@@ -141,7 +144,8 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
     elif route == "builtin":
         _init_worker(str(rig.path), size, info, model)
         for start in range(0, n, CHUNK):
-            _, out, ok = _render_chunk((start, weights[start:start + CHUNK]))
+            _, out, ok = _render_chunk((start, weights[start:start + CHUNK],
+                                        views[start:start + CHUNK] if views else None))
             features[start:start + len(out)], found[start:start + len(out)] = out, ok
             report(start + len(out))
     else:

@@ -33,6 +33,10 @@ class MLPConfig:
     # the raw output is outside [0, 1] on the wrong side of a target inside, e.g. raw -0.3 for a
     # target 0.6: exact gives no gradient there, so an active shape predicted below 0 never recovers).
     clamp_gradient: str = "through"
+    # train on inputs scaled to zero mean and unit spread, then fold the scaling into the first layer
+    # (the exported network is unchanged in shape): offsets of a few hundredths and scores near 1
+    # then learn at one rate
+    standardize: bool = True
 
 
 @dataclass
@@ -68,6 +72,21 @@ class MLP:
 
     def params(self) -> list[np.ndarray]:
         return [self.w1, self.b1, self.w2, self.b2]
+
+    def fold_input_scaling(self, mean: np.ndarray, scale: np.ndarray) -> None:
+        """Make predict(x) equal what predict((x - mean) / scale) was: fold the scaling into layer 1."""
+        w1 = self.w1 / scale[:, None]
+        self.b1 = (self.b1 - mean @ w1).astype(np.float32)
+        self.w1 = w1.astype(np.float32)
+
+
+def input_scaling(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, scale) per input column; a near-constant column gets a floor of 5 % of the median spread
+    so that its noise is not blown up to unit size."""
+    mean = x.mean(0).astype(np.float64)
+    std = x.std(0).astype(np.float64)
+    floor = 0.05 * float(np.median(std)) + 1e-8
+    return mean, np.maximum(std, floor)
 
 
 @dataclass
@@ -119,6 +138,10 @@ def train(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val: np
     started = time.monotonic()
     x_train, y_train = x_train.astype(np.float32), y_train.astype(np.float32)
     x_val, y_val = x_val.astype(np.float32), y_val.astype(np.float32)
+    if config.standardize:
+        mean, scale = input_scaling(x_train)
+        x_train = ((x_train - mean) / scale).astype(np.float32)
+        x_val = ((x_val - mean) / scale).astype(np.float32)
     model = MLP.initialise(x_train.shape[1], y_train.shape[1], config)
     rng = np.random.default_rng(config.seed + 1)
     params = model.params()
@@ -159,5 +182,7 @@ def train(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val: np
     for p, saved in zip(params, best[2]):
         p[...] = saved
     pred = np.clip(model.predict(x_val), 0, 1)
+    if config.standardize:
+        model.fold_input_scaling(mean, scale)
     return TrainResult(model, epoch, best[1], train_mse, float(np.mean((pred - y_val) ** 2)),
                        float(np.mean(np.abs(pred - y_val))), time.monotonic() - started, history)

@@ -57,3 +57,25 @@ def sample_weights(names: Sequence[str], rules: Sequence[ExclusionRule], count: 
         out[n, chosen] = strengths
         n += 1
     return SampleSet(out, drawn, rejected)
+
+
+def dense_weights(names: Sequence[str], rules: Sequence[ExclusionRule], count: int, seed: int = 0) -> SampleSet:
+    """The paper's protocol: every shape U(0, 1), then the FACS rules applied by repair.
+
+    In each exclusion group only `max_active` of its shapes, chosen at random, keep their value;
+    the others are set to 0 (rejecting such dense samples would reject nearly all of them).
+    Nothing is rejected, so `drawn == count`.
+    """
+    index = {n: i for i, n in enumerate(names)}
+    unknown = sorted({s for r in rules for s in r.shapes} - set(index))
+    if unknown:
+        raise ValueError(f"exclusion rules name shapes the rig does not have: {', '.join(unknown)}")
+    rng = np.random.default_rng(seed)
+    out = rng.uniform(0.0, 1.0, (count, len(names))).astype(np.float32)
+    for row in out:
+        for rule in rules:
+            members = [index[s] for s in rule.shapes]
+            if len(members) > rule.max_active:
+                keep = set(rng.choice(members, size=rule.max_active, replace=False).tolist())
+                row[[m for m in members if m not in keep]] = 0.0
+    return SampleSet(out, count, 0)

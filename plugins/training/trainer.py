@@ -26,7 +26,9 @@ from .dataset import build_features
 from .export import save_mlp
 from .mlp import MLPConfig, train
 from .progress import Progress
-from .sampling import sample_weights
+from .views_report import condition_report, view_table
+from facegraph.plugins.rigs.view import sample_views
+from .sampling import dense_weights, sample_weights
 from .stage1 import resolve
 
 DATA_VERSION = 1
@@ -50,10 +52,15 @@ class DataOptions:
     maya_port: int = 7001
     maya_camera: str | None = None
     progress: bool = True
+    regressor_config: dict = field(default_factory=dict)   # other fields of the regressor's schema
+    sampling: str = "sparse"        # sparse (a few shapes per sample) | dense (the paper's: every shape U(0, 1))
+    augment: bool = False           # random head turn, framing, light, background per sample (rigs/view.py)
+    view: object = None             # one View for every sample (rig eval --yaw ...); None: frontal
 
 
 @dataclass
 class TrainOptions(DataOptions):
+    augment: bool = True
     out: str = "mapper.onnx"
     report: str | None = None       # default: report.json next to `out`
     data: str | None = None         # reuse a data set saved with save_data instead of rendering
@@ -86,10 +93,12 @@ class DataSet:
     dropped: int                    # no face found
     seconds: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
+    views: np.ndarray | None = None  # (n, len(VIEW_COLUMNS)) the camera conditions of each sample
 
     def save(self, path: str | Path) -> None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, weights=self.weights, features=self.features,
+        extra = {} if self.views is None else {"views": self.views}
+        np.savez_compressed(path, weights=self.weights, features=self.features, **extra,
                             meta=np.array(json.dumps({**self.meta, "version": DATA_VERSION, "drawn": self.drawn,
                                                       "rejected": self.rejected, "dropped": self.dropped,
                                                       "seconds": self.seconds})))
@@ -100,7 +109,7 @@ class DataSet:
             with np.load(path, allow_pickle=False) as raw:
                 meta = json.loads(str(raw["meta"]))
                 return cls(raw["weights"], raw["features"], meta["drawn"], meta["rejected"], meta["dropped"],
-                           meta.get("seconds", {}), meta)
+                           meta.get("seconds", {}), meta, raw["views"] if "views" in raw.files else None)
         except (OSError, KeyError, ValueError) as exc:
             raise FacegraphError(f"{path}: not a data set saved by `facegraph rig train --save-data` ({exc})") from None
 
@@ -115,15 +124,28 @@ def _renderer_context(rig, options: DataOptions):
 
 def make_dataset(rig, options: DataOptions) -> DataSet:
     """Sample weights by the rig's FACS rules and run each through the chosen renderer and stage 1."""
-    info = resolve(options.regressor, options.regressor_model, options.mean_std)
+    info = stage1_info(options)
     if options.renderer == "geometric" and tuple(info.regressor_class().needs) != ("landmarks",):
         raise FacegraphError(f"--renderer geometric: needs a stage 1 that reads landmarks (blendshapes), "
                              f"not {info.name}, which reads pixels")
     if options.samples < 1:
         raise FacegraphError(f"--samples: expected at least 1, found {options.samples}")
     started = time.monotonic()
-    sampled = sample_weights(rig.names, rig.rules, options.samples, options.seed, max_active=options.max_active,
-                             threshold=rig.threshold)
+    if options.sampling == "dense":
+        sampled = dense_weights(rig.names, rig.rules, options.samples, options.seed)
+    elif options.sampling == "sparse":
+        sampled = sample_weights(rig.names, rig.rules, options.samples, options.seed,
+                                 max_active=options.max_active, threshold=rig.threshold)
+    else:
+        raise FacegraphError(f"--sampling: expected sparse or dense, found {options.sampling!r}")
+    views = None
+    if options.view is not None:
+        views = [options.view] * options.samples
+    elif options.augment:
+        views = sample_views(options.samples, options.seed)
+    if views is not None and options.renderer != "builtin":
+        raise FacegraphError(f"--renderer {options.renderer}: renders frontal only; use --no-augment "
+                             "(and no --yaw/--pitch/--roll/--light-*)")
     sample_s = time.monotonic() - started
     progress = Progress(f"{options.renderer} + stage 1", options.samples, options.progress)
     maya = _renderer_context(rig, options)
@@ -133,7 +155,7 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
                                    progress.update, maya)
     else:
         feats = build_features(rig, sampled.weights, info, options.renderer, options.size, options.workers,
-                               options.model, progress.update)
+                               options.model, progress.update, views=views)
     progress.finish(f"{feats.dropped} without a face")
     keep = feats.found
     seconds = {"sample": round(sample_s, 3), "features": round(feats.seconds, 3),
@@ -141,13 +163,20 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
                "samples_per_s": round(options.samples / feats.seconds, 1) if feats.seconds else None}
     meta = {"rig": rig.name, "regressor": info.name, "coefficient_set": info.coefficient_set,
             "coefficients": list(info.names), "shapes": list(rig.names), "renderer": options.renderer,
-            "size": options.size, "seed": options.seed, "workers": options.workers if options.renderer == "builtin" else 1}
+            "size": options.size, "seed": options.seed, "workers": options.workers if options.renderer == "builtin" else 1,
+            "regressor_config": info.config, "sampling": options.sampling,
+            "views": "augmented" if options.view is None and views else ("fixed" if views else "frontal")}
+    view_rows = view_table(views)[keep] if views else None
     return DataSet(sampled.weights[keep], feats.features[keep], sampled.drawn, sampled.rejected, feats.dropped,
-                   seconds, meta)
+                   seconds, meta, view_rows)
+
+
+def stage1_info(options: DataOptions):
+    return resolve(options.regressor, options.regressor_model, options.mean_std, **options.regressor_config)
 
 
 def error_report(pred: np.ndarray, truth: np.ndarray, names, threshold: float,
-                 train_mean: np.ndarray | None = None) -> dict:
+                 train_mean: np.ndarray | None = None, train_median: np.ndarray | None = None) -> dict:
     """Overall / active-only / per-shape MAE, and the trivial predictors' MAE for scale."""
     err = np.abs(pred - truth)
     active = truth > threshold
@@ -165,6 +194,8 @@ def error_report(pred: np.ndarray, truth: np.ndarray, names, threshold: float,
                                   if a.any() and err[a, i].mean() > 0.5 * truth[a, i].mean()]}
     if train_mean is not None:
         out["baseline_mean_mae"] = round(float(np.abs(truth - train_mean).mean()), 4)
+    if train_median is not None:  # the best constant answer under MAE
+        out["baseline_median_mae"] = round(float(np.abs(truth - train_median).mean()), 4)
     return out
 
 
@@ -189,13 +220,16 @@ def fit(data: DataSet, options: TrainOptions, names, threshold: float):
                    lambda epoch, mse, mae: progress.update(epoch, f"train MSE {mse:.5f}, val MAE {mae:.4f}"))
     progress.finish(f"{result.epochs_run} epochs, best {result.best_epoch}, val MAE {result.val_mae:.4f}")
     pred = np.clip(result.model.predict(data.features[te]), 0, 1)
-    held_out = error_report(pred, data.weights[te], names, threshold, data.weights[tr].mean(0))
+    held_out = error_report(pred, data.weights[te], names, threshold, data.weights[tr].mean(0),
+                            np.median(data.weights[tr], axis=0))
+    if data.views is not None:
+        held_out["by_condition"] = condition_report(pred, data.weights[te], data.views[te], threshold)
     return result, held_out, {"train": len(tr), "validation": len(va), "test": len(te)}
 
 
 def train_rig(rig, options: TrainOptions) -> dict:
     """The whole `rig train`: writes the ONNX mapper and its report; returns the report."""
-    info = resolve(options.regressor, options.regressor_model, options.mean_std)
+    info = stage1_info(options)
     started = time.monotonic()
     load_start = os.getloadavg()
     if options.data:
@@ -246,7 +280,7 @@ def evaluate(rig, mapper_path: str, options: EvalOptions) -> dict:
     from facegraph.plugins.mappers.base import column_index
     from facegraph.plugins.mappers.files import MapperFileError, load_onnx_mapper
 
-    info = resolve(options.regressor, options.regressor_model, options.mean_std)
+    info = stage1_info(options)
     try:
         mapper = load_onnx_mapper(mapper_path)
     except MapperFileError as exc:
@@ -270,7 +304,10 @@ def evaluate(rig, mapper_path: str, options: EvalOptions) -> dict:
                           "no_face_dropped": data.dropped, "used": int(len(features))},
               "seconds": data.seconds}
     if len(features):
-        report["held_out"] = error_report(np.clip(pred, 0, 1), data.weights, rig.names, rig.threshold)
+        pred = np.clip(pred, 0, 1)
+        report["held_out"] = error_report(pred, data.weights, rig.names, rig.threshold)
+        if data.views is not None:
+            report["held_out"]["by_condition"] = condition_report(pred, data.weights, data.views, rig.threshold)
     if options.json:
         Path(options.json).write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
     return report
