@@ -2,6 +2,7 @@
 
     renderer = Renderer(rig.geometry(), size=256)
     image = renderer.render(weights)          # HxWx3 uint8, BGR (OpenCV order), like a camera Frame
+    image = renderer.render(weights, View(yaw=15, light_azimuth=30))   # a camera's conditions (view.py)
 
 The camera looks down -z at the neutral mesh (x right, y up, z toward the viewer) and is
 framed once from the neutral bounding box, so a shape that moves the chin moves it in the
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .rig import Geometry
+from .view import FRONTAL, View
 
 
 @dataclass(frozen=True)
@@ -133,6 +135,8 @@ class Renderer:
         self.ambient = float(ambient)
         tris = geometry.triangles
         self._corner_vertex = tris.reshape(-1)
+        # heads turn about the middle of the neutral's bounding box (the neck is not modelled)
+        self.pivot = (geometry.neutral.min(0) + geometry.neutral.max(0)) / 2
 
     @classmethod
     def for_rig(cls, rig, size: int = 256) -> "Renderer":
@@ -151,21 +155,31 @@ class Renderer:
         length = np.linalg.norm(normals, axis=1, keepdims=True)
         return normals / np.maximum(length, 1e-12)
 
-    def render_vertices(self, vertices: np.ndarray) -> np.ndarray:
-        """Render already deformed vertices (V, 3)."""
+    def render_vertices(self, vertices: np.ndarray, view: View = FRONTAL) -> np.ndarray:
+        """Render already deformed vertices (V, 3), seen under `view` (head rotation, framing, light)."""
         size = self.size
-        points = self.camera.project(vertices)
-        pix, tri, l1, l2 = visible_fragments(points, self.geometry.triangles, size)
-        shade = np.clip(self.vertex_normals(vertices) @ self.light, 0, 1) * (1 - self.ambient) + self.ambient
+        if view.rotates:
+            vertices = view.rotate(vertices, self.pivot)
+        points = view.reframe(self.camera.project(vertices), size)
+        light, ambient, background = self.light, self.ambient, self.background
+        if view.light_azimuth is not None or view.light_elevation is not None:
+            light = view.light_direction(light)
+        if view.ambient is not None:
+            ambient = float(view.ambient)
+        if view.background is not None:
+            background = (np.clip(np.asarray(view.background, np.float32), 0, 1) * 255).astype(np.uint8)[::-1]
+        lambert = np.clip(self.vertex_normals(vertices) @ light, 0, 1) * view.light_intensity
+        shade = lambert * (1 - ambient) + ambient
         vertex_rgb = (self.geometry.colors * shade[:, None])[:, ::-1] * 255   # BGR, 0..255
+        pix, tri, l1, l2 = visible_fragments(points, self.geometry.triangles, size)
         corners = self.geometry.triangles[tri]
         c0 = vertex_rgb[corners[:, 0]]
         rgb = c0 + (vertex_rgb[corners[:, 1]] - c0) * l1[:, None] + (vertex_rgb[corners[:, 2]] - c0) * l2[:, None]
         image = np.empty((size * size, 3), np.uint8)
-        image[:] = self.background
+        image[:] = background
         image[pix] = np.clip(rgb + 0.5, 0, 255).astype(np.uint8)
         return image.reshape(size, size, 3)
 
-    def render(self, weights: np.ndarray | Sequence[float]) -> np.ndarray:
+    def render(self, weights: np.ndarray | Sequence[float], view: View = FRONTAL) -> np.ndarray:
         """Render at a weight vector in the rig's shape order; HxWx3 uint8 BGR."""
-        return self.render_vertices(self.geometry.deformed(np.asarray(weights, np.float32)))
+        return self.render_vertices(self.geometry.deformed(np.asarray(weights, np.float32)), view)
