@@ -37,6 +37,10 @@ class MLPConfig:
     # (the exported network is unchanged in shape): offsets of a few hundredths and scores near 1
     # then learn at one rate
     standardize: bool = True
+    # wide inputs (landmark offsets: 1,434) are first projected on their `components` principal
+    # directions (whitened), fitted on the training inputs and folded into the first layer as well:
+    # the exported network keeps its shape, and each epoch costs a fraction (0 = no projection)
+    components: int = 256
 
 
 @dataclass
@@ -73,20 +77,30 @@ class MLP:
     def params(self) -> list[np.ndarray]:
         return [self.w1, self.b1, self.w2, self.b2]
 
-    def fold_input_scaling(self, mean: np.ndarray, scale: np.ndarray) -> None:
-        """Make predict(x) equal what predict((x - mean) / scale) was: fold the scaling into layer 1."""
-        w1 = self.w1 / scale[:, None]
+    def fold_input_map(self, mean: np.ndarray, matrix: np.ndarray) -> None:
+        """Make predict(x) equal what predict((x - mean) @ matrix) was: fold the input map into layer 1."""
+        w1 = matrix.astype(np.float64) @ self.w1
         self.b1 = (self.b1 - mean @ w1).astype(np.float32)
         self.w1 = w1.astype(np.float32)
 
 
-def input_scaling(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(mean, scale) per input column; a near-constant column gets a floor of 5 % of the median spread
-    so that its noise is not blown up to unit size."""
+def input_map(x: np.ndarray, components: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(mean, matrix) so that (x - mean) @ matrix has zero mean and unit spread per column.
+
+    Each column is first divided by its spread (a near-constant column by a floor of 5 % of the
+    median spread, so its noise is not blown up); with `components` below the input width,
+    the scaled inputs are then projected on that many principal directions, whitened.
+    """
     mean = x.mean(0).astype(np.float64)
     std = x.std(0).astype(np.float64)
-    floor = 0.05 * float(np.median(std)) + 1e-8
-    return mean, np.maximum(std, floor)
+    scale = 1.0 / np.maximum(std, 0.05 * float(np.median(std)) + 1e-8)
+    matrix = np.diag(scale)
+    if components and components < x.shape[1]:
+        scaled = (x - mean) * scale
+        _, singular, vt = np.linalg.svd(scaled, full_matrices=False)
+        spread = singular[:components] / np.sqrt(len(x))
+        matrix = matrix @ (vt[:components].T / np.maximum(spread, 1e-8))
+    return mean, matrix
 
 
 @dataclass
@@ -139,9 +153,9 @@ def train(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val: np
     x_train, y_train = x_train.astype(np.float32), y_train.astype(np.float32)
     x_val, y_val = x_val.astype(np.float32), y_val.astype(np.float32)
     if config.standardize:
-        mean, scale = input_scaling(x_train)
-        x_train = ((x_train - mean) / scale).astype(np.float32)
-        x_val = ((x_val - mean) / scale).astype(np.float32)
+        mean, matrix = input_map(x_train, config.components)
+        x_train = ((x_train - mean) @ matrix).astype(np.float32)
+        x_val = ((x_val - mean) @ matrix).astype(np.float32)
     model = MLP.initialise(x_train.shape[1], y_train.shape[1], config)
     rng = np.random.default_rng(config.seed + 1)
     params = model.params()
@@ -183,6 +197,6 @@ def train(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val: np
         p[...] = saved
     pred = np.clip(model.predict(x_val), 0, 1)
     if config.standardize:
-        model.fold_input_scaling(mean, scale)
+        model.fold_input_map(mean, matrix)
     return TrainResult(model, epoch, best[1], train_mse, float(np.mean((pred - y_val) ** 2)),
                        float(np.mean(np.abs(pred - y_val))), time.monotonic() - started, history)

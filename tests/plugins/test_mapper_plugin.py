@@ -21,6 +21,7 @@ from tests.conftest import run_facegraph
 from tests.plugins.mapper_helpers import expression
 
 PACKAGE = Path(__file__).resolve().parents[1] / "data" / "example_rig_plugin"
+FACS50 = Path(__file__).resolve().parents[2] / "graphs" / "rigs" / "facs50" / "rig.yaml"
 
 
 def install(target: Path) -> Path:
@@ -92,3 +93,22 @@ def test_character_refuses_another_regressor(installed):
             {"id": "d3", "type": "fake.deep3d", "inputs": {"in": "src.out"}},
             {"id": "fox", "type": "examplerig.fox", "inputs": {"expression": "d3.expression"}},
         ]}, registry=registry, extra_types=[*TESTING_TYPES, Other])
+
+
+def test_a_third_party_regressor_is_a_node_and_a_training_stage1(installed, tmp_path):
+    from facegraph.plugins.training.stage1 import resolve
+
+    registry = load_registry()
+    assert "regressor.mouth_ratios" in registry.types and "mouth_ratios" in registry.regressors
+    assert registry.origin["regressor.mouth_ratios"] == "example_regressor (facegraph-example-rig)"
+    info = resolve("mouth_ratios", gain=2.0)
+    assert info.coefficient_set == "example.mouth3" and info.names == ("lipGap", "mouthWidth", "cornerLift")
+    env = {"PYTHONPATH": str(installed)}
+    out = tmp_path / "m.onnx"
+    done = run_facegraph("rig", "train", str(FACS50), "--regressor", "mouth_ratios", "--samples", "60",
+                         "--workers", "1", "--epochs", "5", "--no-augment", "--out", str(out), "--quiet", env=env)
+    assert done.returncode == 0, done.stderr
+    from facegraph.plugins.mappers.files import load_onnx_mapper
+
+    mapper = load_onnx_mapper(str(out))
+    assert mapper.regressor == "example.mouth3" and tuple(mapper.input_names) == info.names
