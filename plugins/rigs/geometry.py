@@ -31,7 +31,7 @@ def load_geometry(rig: Rig) -> Geometry:
         base = rig.path.parent
         for i, name in enumerate(rig.names):
             shape_path = ref.shape_file(base, name)
-            positions, _, _ = read_obj(shape_path)
+            positions, _, _ = read_obj(shape_path, check_faces=False)
             if positions.shape != neutral.shape:
                 raise RigError(f"{shape_path}: {len(positions)} vertices, expected {len(neutral)} like "
                                f"{ref.neutral.name} (shape '{name}')")

@@ -4,7 +4,10 @@ Only what a blendshape rig needs: triangle primitives (mode 4), POSITION, option
 indices, and morph-target POSITION deltas, named by `mesh.extras.targetNames` (the
 convention Blender, Maya exporters and VRM use). Several primitives of one mesh are merged.
 Node transforms are ignored: the mesh is used in its own coordinates (x right, y up, z
-toward the viewer, as glTF defines). Sparse accessors are supported.
+toward the viewer, as glTF defines). Sparse accessors are read and written (the writer stores a
+target that moves fewer than half the vertices as indices + values of the moving ones only);
+`write_gltf(..., compact=True)` also stores indices as uint16 when they fit and colours as
+normalized uint8 (big scan rigs: graphs/rigs/ict52).
 Every malformed file raises RigError naming the file and the offending element.
 """
 
@@ -19,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .rig import RigError
+from .rig import RigError, degenerate_triangles
 
 _COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 _COUNTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
@@ -212,6 +215,11 @@ def read_gltf(path: str | Path, mesh: int | str | None = None) -> MorphMesh:
             reader.fail(f"{where}: {len(idx)} indices is not a multiple of 3")
         if len(idx) and (idx.min() < 0 or idx.max() >= nv):
             reader.fail(f"{where}: index {int(idx.max())} out of range for {nv} vertices")
+        bad = degenerate_triangles(pos, idx)
+        if bad:
+            k, why, count = bad
+            reader.fail(f"{where}: triangle {k} (vertices {', '.join(map(str, idx[3 * k:3 * k + 3]))}) is "
+                        f"degenerate: {why} ({count} of {len(idx) // 3} triangles)")
         col = reader.accessor(attrs["COLOR_0"])[:, :3] if "COLOR_0" in attrs else np.full((nv, 3), 0.8)
         if len(col) != nv:
             reader.fail(f"{where}: COLOR_0 has {len(col)} entries for {nv} vertices")
@@ -230,13 +238,20 @@ def read_gltf(path: str | Path, mesh: int | str | None = None) -> MorphMesh:
         triangles.append(idx.reshape(-1, 3) + offset)
         colors.append(col)
         offset += nv
+    if not sum(len(t) for t in triangles):
+        reader.fail(f"meshes[{index}]: no triangles")
     return MorphMesh(np.concatenate(positions).astype(np.float32), np.concatenate(triangles).astype(np.int32),
                      np.concatenate(colors).astype(np.float32),
                      {n: np.concatenate(d).astype(np.float32) for n, d in targets.items()})
 
 
-def write_gltf(path: str | Path, mesh: MorphMesh, name: str = "face") -> None:
-    """Write `mesh` as PATH (.gltf JSON) plus PATH with .bin (positions, colours, indices, targets)."""
+def write_gltf(path: str | Path, mesh: MorphMesh, name: str = "face", compact: bool = False) -> None:
+    """Write `mesh` as PATH (.gltf JSON) plus PATH with .bin (positions, colours, indices, targets).
+
+    A target moving fewer than half the vertices is stored sparse. `compact`: triangle and sparse
+    indices as uint16 when every index fits (< 65535), COLOR_0 as normalized uint8 RGBA (colours
+    rounded to 1/255), and each target in whichever encoding (dense or sparse) is smaller.
+    """
     path = Path(path)
     bin_path = path.with_suffix(".bin")
     chunks: list[bytes] = []
@@ -258,16 +273,26 @@ def write_gltf(path: str | Path, mesh: MorphMesh, name: str = "face") -> None:
         accessors.append(acc)
         return len(accessors) - 1
 
+    short = compact and len(mesh.positions) < 65535   # 65535 itself is reserved (primitive restart)
+    index_type, index_component = (np.uint16, 5123) if short else (np.uint32, 5125)
     attributes = {"POSITION": add(mesh.positions.astype(np.float32), "VEC3", 5126, 34962, True)}
-    if mesh.colors is not None:
+    if mesh.colors is not None and compact:
+        rgba = np.full((len(mesh.colors), 4), 255, np.uint8)   # 4 bytes: vertex attributes are 4-byte aligned
+        rgba[:, :3] = np.round(np.clip(mesh.colors, 0, 1) * 255)
+        attributes["COLOR_0"] = add(rgba, "VEC4", 5121, 34962)
+        accessors[attributes["COLOR_0"]]["normalized"] = True
+    elif mesh.colors is not None:
         attributes["COLOR_0"] = add(mesh.colors.astype(np.float32), "VEC3", 5126, 34962)
-    indices = add(mesh.triangles.astype(np.uint32).reshape(-1, 1), "SCALAR", 5125, 34963)
+    indices = add(mesh.triangles.astype(index_type).reshape(-1, 1), "SCALAR", index_component, 34963)
     accessors[indices]["type"] = "SCALAR"
     targets = []
     for delta in mesh.targets.values():
         delta = delta.astype(np.float32)
         moving = np.flatnonzero(np.any(delta != 0, axis=1))
-        if len(moving) >= len(delta) // 2:
+        # Sparse costs an index + 12 bytes per moving vertex; compact picks the smaller encoding.
+        dense = (len(moving) * (np.dtype(index_type).itemsize + 12) >= len(delta) * 12 if compact
+                 else len(moving) >= len(delta) // 2)
+        if dense:
             targets.append({"POSITION": add(delta, "VEC3", 5126, 34962, True)})
             continue
         if not len(moving):  # an accessor without bufferView or sparse reads as zeros
@@ -276,14 +301,14 @@ def write_gltf(path: str | Path, mesh: MorphMesh, name: str = "face") -> None:
             targets.append({"POSITION": len(accessors) - 1})
             continue
         # Most shapes move a small region: store them sparse (indices + values), as glTF allows.
-        idx = add(moving.astype(np.uint32).reshape(-1, 1), "SCALAR", 5125, None)
+        idx = add(moving.astype(index_type).reshape(-1, 1), "SCALAR", index_component, None)
         val = add(delta[moving], "VEC3", 5126, None)
         for helper_acc in (idx, val):
             accessors[helper_acc]["_drop"] = True
         acc = {"componentType": 5126, "count": len(delta), "type": "VEC3",
                "min": delta.min(axis=0).tolist(), "max": delta.max(axis=0).tolist(),
                "sparse": {"count": int(len(moving)),
-                          "indices": {"bufferView": accessors[idx]["bufferView"], "componentType": 5125},
+                          "indices": {"bufferView": accessors[idx]["bufferView"], "componentType": index_component},
                           "values": {"bufferView": accessors[val]["bufferView"]}}}
         accessors.append(acc)
         targets.append({"POSITION": len(accessors) - 1})

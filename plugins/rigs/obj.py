@@ -3,7 +3,8 @@
 Reads `v x y z [r g b]` (the common vertex-colour extension) and `f` lines (`a`, `a/b`,
 `a//c`, `a/b/c`, negative indices; polygons are fan-triangulated); everything else (vt,
 vn, usemtl, groups) is ignored. A shape file's vertex count must match the neutral's; its
-faces are not needed. Malformed files raise RigError naming file and line.
+faces are not needed. Malformed files (and degenerate triangles of a neutral) raise RigError
+naming file and line.
 """
 
 from __future__ import annotations
@@ -12,11 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .rig import RigError
+from .rig import RigError, degenerate_triangles
 
 
-def read_obj(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """(positions (V, 3), triangles (F, 3), colours (V, 3) or None when no vertex has colours)."""
+def read_obj(path: str | Path, check_faces: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(positions (V, 3), triangles (F, 3), colours (V, 3) or None when no vertex has colours).
+
+    `check_faces`: refuse degenerate triangles (a repeated vertex, zero area); off for shape files,
+    whose faces are not used (a shape may flatten a triangle, e.g. a closed lid).
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8", errors="strict")
@@ -27,6 +32,7 @@ def read_obj(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | Non
     verts: list[list[float]] = []
     colors: list[list[float] | None] = []
     faces: list[list[int]] = []
+    face_lines: list[int] = []   # the line of each triangle
     for lineno, line in enumerate(text.splitlines(), 1):
         parts = line.split()
         if not parts or parts[0].startswith("#"):
@@ -56,13 +62,21 @@ def read_obj(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | Non
                                    f"({len(verts)} vertices defined so far)")
                 poly.append(k)
             faces.extend([poly[0], poly[i], poly[i + 1]] for i in range(1, len(poly) - 1))
+            face_lines.extend([lineno] * (len(poly) - 2))
     if not verts:
         raise RigError(f"{path}: no vertices ('v' lines) found")
     have = [c is not None for c in colors]
     cols = None
     if any(have):
         cols = np.array([c if c is not None else [0.8, 0.8, 0.8] for c in colors], np.float32)
-    return (np.array(verts, np.float32), np.array(faces, np.int32).reshape(-1, 3), cols)
+    positions, triangles = np.array(verts, np.float32), np.array(faces, np.int32).reshape(-1, 3)
+    bad = degenerate_triangles(positions, triangles) if check_faces else None
+    if bad:
+        k, why, count = bad
+        corners = ", ".join(str(i + 1) for i in triangles[k])   # 1-based, as in the file
+        raise RigError(f"{path}:{face_lines[k]}: face: triangle {k} (vertices {corners}) is degenerate: {why} "
+                       f"({count} of {len(triangles)} triangles)")
+    return positions, triangles, cols
 
 
 def write_obj(path: str | Path, positions: np.ndarray, triangles: np.ndarray | None = None,
