@@ -123,6 +123,9 @@ def eval_arguments(parser: argparse.ArgumentParser) -> None:
     _data_arguments(parser, 1000, 1_000_003)
     parser.add_argument("--augment", action="store_true",
                         help="random camera conditions per sample, as training draws them (default: frontal)")
+    parser.add_argument("--neutral", choices=("rig", "generic"), default="rig",
+                        help="regressor.geometry's reference: rig (default), the rig's neutral render as in "
+                             "training; generic: the generic face a still gets with no reference (its cost)")
     view_arguments(parser)
     parser.add_argument("mapper", metavar="MAPPER.onnx", help="mapper file from `facegraph rig train`")
     parser.add_argument("--json", metavar="OUT.json", help="also write the report here")
@@ -181,7 +184,7 @@ def evaluate(args: argparse.Namespace) -> int:
     _check(args)
     rig = load_rig(args.rig)
     report = run_eval(rig, args.mapper, EvalOptions(**_common(args), augment=args.augment, view=view_from_args(args),
-                                                    json=args.json))
+                                                    neutral=args.neutral, json=args.json))
     json.dump({k: v for k, v in report.items()}, sys.stdout, indent=1)
     print()
     print(_summary(report), file=sys.stderr)

@@ -86,14 +86,14 @@ def landmark_pixels(rig, renderer, weights: np.ndarray) -> np.ndarray:
 _worker: dict = {}
 
 
-def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str) -> None:
+def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str = "rig") -> None:
     from facegraph.plugins.rigs.render import Renderer
     from facegraph.plugins.rigs.rig import load_rig
 
     rig = load_rig(rig_path)
     renderer = Renderer.for_rig(rig, size)
     stage1 = Stage1(info, model)
-    if stage1.takes_neutral:
+    if stage1.takes_neutral and neutral == "rig":
         stage1.use_neutral(renderer.render(np.zeros(len(rig.names), np.float32)))  # the rig's own neutral
     _worker["renderer"], _worker["stage1"] = renderer, stage1
 
@@ -112,12 +112,16 @@ def _render_chunk(task: tuple[int, np.ndarray, list | None]) -> tuple[int, np.nd
 
 def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "builtin", size: int = 256,
                    workers: int = 2, model: str = "", progress: Callable[[int], None] | None = None,
-                   maya=None, views: list | None = None) -> Features:
+                   maya=None, views: list | None = None, neutral: str = "rig") -> Features:
     """Stage-1 coefficients for every weight row; `progress(done)` is called as samples finish.
 
     `maya` (route maya) is a MayaRenderer (maya_render.py), already connected. `views` (route
     builtin): one View per row (head turn, framing, light: rigs/view.py); None renders all frontal.
+    `neutral` (regressors that read offsets from a neutral face): "rig", the rig's neutral render
+    (training), or "generic", the regressor's own fallback (what a still with no reference gets).
     """
+    if neutral not in ("rig", "generic"):
+        raise FacegraphError(f"--neutral: expected rig or generic, found {neutral!r}")
     if views is not None and route != "builtin":
         raise FacegraphError(f"--renderer {route}: renders only frontal (views need --renderer builtin)")
     if route not in ROUTES:
@@ -135,14 +139,14 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
         tasks = [(s, weights[s:s + CHUNK], views[s:s + CHUNK] if views else None) for s in range(0, n, CHUNK)]
         # spawn, not fork: the parent may hold threads (a test runner, onnxruntime) that fork would copy mid-lock.
         context = multiprocessing.get_context("spawn")
-        with context.Pool(workers, _init_worker, (str(rig.path), size, info, model)) as pool:
+        with context.Pool(workers, _init_worker, (str(rig.path), size, info, model, neutral)) as pool:
             done = 0
             for start, out, ok in pool.imap_unordered(_render_chunk, tasks):
                 features[start:start + len(out)], found[start:start + len(out)] = out, ok
                 done += len(out)
                 report(done)
     elif route == "builtin":
-        _init_worker(str(rig.path), size, info, model)
+        _init_worker(str(rig.path), size, info, model, neutral)
         for start in range(0, n, CHUNK):
             _, out, ok = _render_chunk((start, weights[start:start + CHUNK],
                                         views[start:start + CHUNK] if views else None))
@@ -155,10 +159,10 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
         if route == "geometric":
             check_geometric(rig)
             renderer = Renderer.for_rig(rig, size)
-            if stage1.takes_neutral:
+            if stage1.takes_neutral and neutral == "rig":
                 stage1.use_neutral(renderer.render(np.zeros(len(rig.names), np.float32)))
             offset = neutral_offset(rig, renderer, stage1)
-        elif stage1.takes_neutral:
+        elif stage1.takes_neutral and neutral == "rig":
             stage1.use_neutral(maya.render(np.zeros(len(rig.names), np.float32)))
         for i, w in enumerate(weights):
             if route == "geometric":

@@ -97,9 +97,13 @@ def input_map(x: np.ndarray, components: int = 0) -> tuple[np.ndarray, np.ndarra
     matrix = np.diag(scale)
     if components and components < x.shape[1]:
         scaled = (x - mean) * scale
-        _, singular, vt = np.linalg.svd(scaled, full_matrices=False)
-        spread = singular[:components] / np.sqrt(len(x))
-        matrix = matrix @ (vt[:components].T / np.maximum(spread, 1e-8))
+        # principal directions from the covariance (inputs x inputs): a few seconds less than an SVD
+        # of the whole (samples x inputs) matrix
+        variance, vectors = np.linalg.eigh(scaled.T @ scaled / len(x))
+        order = np.argsort(variance)[::-1][:components]
+        spread = np.sqrt(np.maximum(variance[order], 0.0))
+        keep = spread > 1e-4 * spread[0]   # fewer samples than inputs: drop the empty directions
+        matrix = matrix @ (vectors[:, order[keep]] / spread[keep])
     return mean, matrix
 
 
@@ -147,8 +151,17 @@ def train(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val: np
           config: MLPConfig, progress=None) -> TrainResult:
     """Fit with Adam on minibatches; keep the weights of the best validation MAE (early stopping).
 
-    `progress(epoch, train_mse, val_mae)` is called once per epoch when given.
+    `progress(epoch, train_mse, val_mae)` is called once per epoch when given. BLAS runs on one
+    thread: a minibatch's products are too small to split, and two BLAS threads on a busy 2-core
+    machine made each epoch 30x slower (3 s instead of 0.1 s, measured).
     """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):
+        return _train(x_train, y_train, x_val, y_val, config, progress)
+
+
+def _train(x_train, y_train, x_val, y_val, config: MLPConfig, progress) -> TrainResult:
     started = time.monotonic()
     x_train, y_train = x_train.astype(np.float32), y_train.astype(np.float32)
     x_val, y_val = x_val.astype(np.float32), y_val.astype(np.float32)

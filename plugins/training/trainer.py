@@ -56,6 +56,7 @@ class DataOptions:
     sampling: str = "sparse"        # sparse (a few shapes per sample) | dense (the paper's: every shape U(0, 1))
     augment: bool = False           # random head turn, framing, light, background per sample (rigs/view.py)
     view: object = None             # one View for every sample (rig eval --yaw ...); None: frontal
+    neutral: str = "rig"            # offsets' reference: the rig's neutral render, or "generic" (no reference)
 
 
 @dataclass
@@ -155,7 +156,7 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
                                    progress.update, maya)
     else:
         feats = build_features(rig, sampled.weights, info, options.renderer, options.size, options.workers,
-                               options.model, progress.update, views=views)
+                               options.model, progress.update, views=views, neutral=options.neutral)
     progress.finish(f"{feats.dropped} without a face")
     keep = feats.found
     seconds = {"sample": round(sample_s, 3), "features": round(feats.seconds, 3),
@@ -164,7 +165,7 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
     meta = {"rig": rig.name, "regressor": info.name, "coefficient_set": info.coefficient_set,
             "coefficients": list(info.names), "shapes": list(rig.names), "renderer": options.renderer,
             "size": options.size, "seed": options.seed, "workers": options.workers if options.renderer == "builtin" else 1,
-            "regressor_config": info.config, "sampling": options.sampling,
+            "regressor_config": info.config, "sampling": options.sampling, "neutral": options.neutral,
             "views": "augmented" if options.view is None and views else ("fixed" if views else "frontal")}
     view_rows = view_table(views)[keep] if views else None
     return DataSet(sampled.weights[keep], feats.features[keep], sampled.drawn, sampled.rejected, feats.dropped,
