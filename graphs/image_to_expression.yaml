@@ -10,7 +10,7 @@ nodes:
   - id: mesh
     type: landmarks.facemesh          # detects on its own (faces input left unconnected)
     inputs: {frame: src.frame}
-    config: {tracking: false, max_faces: 4}   # stills are unrelated: detect in every image
+    config: {max_faces: 4}            # stills run in image mode: every image is detected and read alone
   - id: expr
     type: regressor.blendshapes
     inputs: {landmarks: mesh.landmarks}

@@ -1,4 +1,4 @@
-# Video -> face tracking -> MediaPipe's 52 blendshapes -> the facs50 rig's weights (trained mapper)
+# Video -> face tracking -> the geometric stage 1 (landmark offsets) -> the facs50 rig's weights (trained mapper)
 # -> smoothing -> keys on the rig's blendShape node in Maya (frame = video frame + 1), through the
 # command port. In Maya's Script Editor (Python tab) first run:
 #   import maya.cmds as cmds; cmds.commandPort(name="127.0.0.1:7001", sourceType="python")
@@ -17,7 +17,7 @@ nodes:
     inputs: {frame: src.frame}
     config: {max_faces: 1}
   - id: expr
-    type: regressor.blendshapes
+    type: regressor.geometry          # aligned landmark offsets from your neutral (estimated, or captured)
     inputs: {landmarks: mesh.landmarks}
     config: {pose: false}
   - id: rig

@@ -1,12 +1,13 @@
-# Webcam -> face tracking -> MediaPipe's 52 blendshapes -> the facs50 rig's 50 FACS weights
+# Webcam -> face tracking -> the geometric stage 1 (landmark offsets) -> the facs50 rig's 50 FACS weights
 # (the trained stage-2 mapper, graphs/rigs/facs50/mapper.onnx) -> 1-euro smoothing, hold/ease on
 # tracking loss -> OSC VMC (/VMC/Ext/Blend/Val with the rig's names: AU1_L ... gazeDown).
 #   facegraph run graphs/webcam_rig_vmc.yaml [--set cam.device=1] [--set osc.port=39540]
-# Your own rig: train its mapper (README "Training a mapper for your own rig") and
+# Your own rig: train its mapper (docs/training.md) and
 #   --set rig.model=path/to/mapper.onnx
-# The filters run on the rig's weights after the mapper: the mapper was trained on uncalibrated
-# stage-1 scores, so no neutral calibration sits in front of it. Run from the repository root
-# (the model path is relative to the working directory).
+# The stage 1 reads offsets from your neutral face: estimated from your resting face after the first
+# second, or captured: --set expr.calibration=me --set expr.osc_port=9001, then send OSC
+# /facegraph/neutral to 127.0.0.1:9001 while holding still (docs/stage1.md). The filters run on the
+# rig's weights after the mapper. Run from the repository root (the model path is relative).
 version: 1
 mode: live                            # newest frame wins; late frames are dropped (counted)
 nodes:
@@ -18,7 +19,7 @@ nodes:
     inputs: {frame: cam.frame}
     config: {max_faces: 1}
   - id: expr
-    type: regressor.blendshapes
+    type: regressor.geometry          # aligned landmark offsets from your neutral (estimated, or captured)
     inputs: {landmarks: mesh.landmarks}
     config: {pose: false}
   - id: rig

@@ -12,9 +12,10 @@ import sys
 
 def _data_arguments(parser: argparse.ArgumentParser, samples: int, seed: int) -> None:
     parser.add_argument("rig", metavar="RIG", help="rig YAML file")
-    parser.add_argument("--regressor", default="blendshapes", metavar="NAME",
-                        help="the frozen stage 1: blendshapes (default; regressor.blendshapes, 52 MediaPipe scores), "
-                             "deep3d or tddfa (your ONNX export, with --regressor-model)")
+    parser.add_argument("--regressor", default="geometry", metavar="NAME",
+                        help="the frozen stage 1: geometry (default; regressor.geometry, aligned landmark offsets "
+                             "from the rig's neutral), blendshapes (the 52 MediaPipe scores), deep3d or tddfa "
+                             "(your ONNX export, with --regressor-model), or a plugin's regressor")
     parser.add_argument("--regressor-model", default="", metavar="MODEL.onnx",
                         help="ONNX export of Deep3DFaceRecon or 3DDFA_V2 for --regressor deep3d / tddfa")
     parser.add_argument("--mean-std", default="", metavar="FILE",

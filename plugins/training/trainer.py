@@ -40,7 +40,7 @@ class DataOptions:
 
     samples: int = 20000
     seed: int = 0
-    regressor: str = "blendshapes"
+    regressor: str = "geometry"
     regressor_model: str = ""       # the user's ONNX export for deep3d / tddfa
     mean_std: str = ""              # 3DDFA_V2's mean/std file
     renderer: str = "builtin"       # builtin | geometric | maya
@@ -141,12 +141,12 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
         raise FacegraphError(f"--sampling: expected sparse or dense, found {options.sampling!r}")
     views = None
     if options.view is not None:
+        if options.renderer != "builtin":
+            raise FacegraphError(f"--renderer {options.renderer}: renders frontal only; camera conditions "
+                                 "(--yaw, --light-*, ...) need --renderer builtin")
         views = [options.view] * options.samples
-    elif options.augment:
+    elif options.augment and options.renderer == "builtin":  # the maya and geometric routes render frontal
         views = sample_views(options.samples, options.seed)
-    if views is not None and options.renderer != "builtin":
-        raise FacegraphError(f"--renderer {options.renderer}: renders frontal only; use --no-augment "
-                             "(and no --yaw/--pitch/--roll/--light-*)")
     sample_s = time.monotonic() - started
     progress = Progress(f"{options.renderer} + stage 1", options.samples, options.progress)
     maya = _renderer_context(rig, options)

@@ -41,7 +41,9 @@ def test_webcam_rig_vmc_sends_the_rig_weights(tmp_path, monkeypatch):
     assert [n.type for n in spec.nodes][3:6] == ["mapper.mlp", "filter.one_euro", "filter.hold"]
     cam = spec.node("cam")
     cam.type, cam.config = "source.image", {"path": str(image), "fps": 30, "repeat": 10}
-    apply_overrides(spec, [f"osc.port={receiver.getsockname()[1]}"])
+    neutral = tmp_path / "neutral.png"
+    cv2.imwrite(str(neutral), render({}))     # renders of the rig are read against the rig's neutral
+    apply_overrides(spec, [f"osc.port={receiver.getsockname()[1]}", f"expr.neutral_image={neutral}"])
     try:
         result = build_graph(spec).run()
         assert result.exit_code == 0, result.message
@@ -76,7 +78,9 @@ def test_video_to_maya_keys_every_frame(tmp_path, monkeypatch):
     with FakeMayaServer({"facs50_blendShape": list(names)}) as maya:
         spec = load_spec(REPO / "graphs" / "video_to_maya.yaml")
         assert spec.node("maya").config["blendshape"] == "facs50_blendShape"
-        apply_overrides(spec, [f"src.path={clip}", f"maya.port={maya.port}"])
+        neutral = tmp_path / "neutral.png"
+        cv2.imwrite(str(neutral), render({}))
+        apply_overrides(spec, [f"src.path={clip}", f"maya.port={maya.port}", f"expr.neutral_image={neutral}"])
         result = build_graph(spec).run()
         keys = list(maya.cmds.keys)
     assert result.exit_code == 0, result.message
@@ -89,13 +93,14 @@ def test_video_to_maya_keys_every_frame(tmp_path, monkeypatch):
 def test_the_committed_mapper_fits_the_committed_rig():
     import json
 
-    from facegraph.plugins.face.blendshapes import NAMES, SET_NAME
+    from facegraph.plugins.face.geometry_regressor import OFFSET_NAMES, SET_NAME
     from facegraph.plugins.mappers.files import load_onnx_mapper
 
     folder = RIG.parent
     mapper = load_onnx_mapper(folder / "mapper.onnx")
     assert mapper.output_names == load_rig(RIG).names                 # retrain after renaming shapes
-    assert mapper.input_names == NAMES and mapper.regressor == SET_NAME
+    assert mapper.input_names == OFFSET_NAMES and mapper.regressor == SET_NAME   # the geometric stage 1
     report = json.loads((folder / "report.json").read_text())
     assert report["rig"] == "facs50" and report["samples"]["requested"] == 20000
+    assert report["regressor"] == "regressor.geometry" and "yaw_over_10" in report["held_out"]["by_condition"]
     assert report["held_out"]["mae"] <= 0.05 and report["held_out"]["mae"] < report["held_out"]["baseline_zeros_mae"]

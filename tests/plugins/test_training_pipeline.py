@@ -54,15 +54,23 @@ def trained(tmp_path_factory):
 
 def test_train_writes_a_mapper_that_mapper_mlp_accepts(trained, rig):
     folder, out, report = trained
+    from facegraph.plugins.face.geometry_regressor import OFFSET_NAMES
+
     mapper = load_onnx_mapper(out)
-    assert mapper.regressor == SET_NAME == "mediapipe.blendshapes52"
-    assert mapper.input_names == NAMES and mapper.output_names == rig.names
+    assert mapper.regressor == "facegraph.geometry478"             # the default stage 1: landmark offsets
+    assert mapper.input_names == OFFSET_NAMES and mapper.output_names == rig.names
     meta = {p.key: p.value for p in onnx.load(str(out)).metadata_props}
-    assert meta["rig"] == "facs50" and meta["stage1"] == "regressor.blendshapes" and meta["renderer"] == "builtin"
+    assert meta["rig"] == "facs50" and meta["stage1"] == "regressor.geometry" and meta["renderer"] == "builtin"
     ops = [n.op_type for n in onnx.load(str(out)).graph.node]
     assert ops == ["Gemm", "LeakyRelu", "Gemm", "Clip"]               # the paper's network
     data = DataSet.load(folder / "data.npz")
-    assert data.features.shape == (report["samples"]["used"], 52) and data.weights.shape[1] == 50
+    assert data.features.shape == (report["samples"]["used"], 1434) and data.weights.shape[1] == 50
+    # augmented: a quarter of the samples frontal, the rest with a head turn, framing and light of their own
+    assert data.views.shape == (report["samples"]["used"], 11) and 0.1 < data.views[:, 10].mean() < 0.45
+    assert np.abs(data.views[:, 0]).max() > 10 and np.abs(data.views[:, 0]).max() <= 15
+    conditions = report["held_out"]["by_condition"]
+    assert {"frontal", "yaw_over_10", "side_light_over_30"} <= set(conditions)
+    assert sum(c["samples"] for c in conditions.values()) >= report["held_out"]["samples"]
 
 
 def test_report_counts_rejections_drops_and_times(trained):
@@ -88,6 +96,13 @@ def test_eval_reports_mae_on_fresh_renders(trained, cli):
     assert result["samples"]["requested"] == 40 and result["held_out"]["samples"] == result["samples"]["used"]
     assert result["seed"] != 0                                          # not the training samples
     assert 0 < result["held_out"]["mae"] < result["held_out"]["baseline_zeros_mae"] * 3
+    code, stdout, err = cli("rig", "eval", FACS50, out, "--samples", "20", "--workers", "1", "--quiet", "--yaw", "15")
+    turned = json.loads(stdout)
+    assert code == 0 and turned["held_out"]["by_condition"]["yaw_over_10"]["samples"] == turned["samples"]["used"]
+    code, stdout, err = cli("rig", "eval", FACS50, out, "--samples", "20", "--workers", "1", "--quiet",
+                            "--neutral", "generic")
+    generic = json.loads(stdout)
+    assert code == 0 and generic["held_out"]["mae"] != result["held_out"]["mae"]
 
 
 def test_eval_refuses_a_mapper_of_another_rig(tmp_path, trained, cli):
@@ -139,8 +154,8 @@ def test_geometric_fast_path_needs_a_landmark_map(rig, tmp_path, cli):
 
 
 def test_maya_route_drives_the_command_port_and_matches_the_builtin_renderer(rig):
-    options = dict(samples=12, seed=5, workers=1, progress=False)
-    builtin = make_dataset(rig, DataOptions(renderer="builtin", **options))
+    options = dict(samples=12, seed=5, workers=1, progress=False, regressor="blendshapes")
+    builtin = make_dataset(rig, DataOptions(renderer="builtin", augment=False, **options))
     with rendering_maya_server(rig) as maya:
         via_maya = make_dataset(rig, DataOptions(renderer="maya", maya_port=maya.port, maya_camera="front", **options))
         messages, cmds = list(maya.messages), maya.cmds
@@ -228,3 +243,37 @@ def test_ablation_benchmark_prints_every_setting_as_json(trained, capsys):
     assert [s["name"] for s in out["settings"]] == [s["name"] for s in ablation.SETTINGS]
     assert out["best"]["mae"] == min(s["mae"] for s in out["settings"])
     assert out["references"]["linear_least_squares_clamped"]["mae"] > 0
+
+
+def test_a_graph_on_a_folder_of_renders_reproduces_rig_eval(trained, rig, tmp_path, monkeypatch):
+    """No train/serve skew: stills_to_rig.yaml on the renders `rig eval` scores gives its numbers within 0.01."""
+    import cv2
+
+    from facegraph.engine import load_graph
+    from facegraph.plugins.rigs.render import Renderer
+    from facegraph.plugins.training.sampling import sample_weights
+    from facegraph.plugins.training.trainer import EvalOptions, evaluate
+
+    _, out, _ = trained
+    options = EvalOptions(samples=24, workers=1, progress=False)
+    report = evaluate(rig, str(out), options)
+    drawn = sample_weights(rig.names, rig.rules, options.samples, options.seed, max_active=options.max_active,
+                           threshold=rig.threshold).weights
+    renderer = Renderer.for_rig(rig, options.size)
+    folder = tmp_path / "renders"
+    folder.mkdir()
+    for i, w in enumerate(drawn):
+        cv2.imwrite(str(folder / f"{i:03d}.png"), renderer.render(w))
+    cv2.imwrite(str(tmp_path / "neutral.png"), renderer.render(np.zeros(len(rig.names), np.float32)))
+    monkeypatch.chdir(Path(__file__).resolve().parents[2])
+    result = load_graph("graphs/stills_to_rig.yaml", [f"src.path={folder}", f"rig.model={out}",
+                                                      f"expr.neutral_image={tmp_path / 'neutral.png'}",
+                                                      f"out.path={tmp_path / 'w.jsonl'}"]).run()
+    assert result.exit_code == 0, result.message
+    lines = [json.loads(line) for line in (tmp_path / "w.jsonl").read_text().splitlines()]
+    assert len(lines) == options.samples == report["samples"]["used"]
+    predicted = np.array([[line["value"][n] for n in rig.names] for line in lines])
+    errors = np.abs(predicted - drawn)
+    assert abs(errors.mean() - report["held_out"]["mae"]) <= 0.01
+    active = drawn > rig.threshold
+    assert abs(errors[active].mean() - report["held_out"]["mae_active"]) <= 0.01
