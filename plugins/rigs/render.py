@@ -9,10 +9,12 @@ framed once from the neutral bounding box, so a shape that moves the chin moves 
 image too. `Camera.project` is public: a caller with a mesh-to-landmark correspondence can
 get image positions of deformed vertices without rendering.
 
-Rasterisation is vectorised numpy: each front-facing triangle's bounding-box pixels are
-tested with barycentric edge functions and the nearest fragment per pixel wins through a
-z-buffer (`np.maximum.at`). Pixel centres are at +0.5. Same weights always give identical
-pixels (no threads, no randomness, no platform GPU).
+Rendering runs in raster.py (numba-compiled loops: z-buffer, Gouraud shading, vertex normals);
+`visible_fragments` below is the vectorised numpy rasteriser it replaced, kept as the reference
+the tests and benchmarks/rig.py compare it with (each front-facing triangle's bounding-box pixels
+tested with barycentric edge functions, the nearest fragment per pixel winning through
+`np.maximum.at`). Pixel centres are at +0.5. Same weights always give identical pixels (one
+thread, no randomness, no platform GPU).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import raster
 from .rig import Geometry
 from .view import FRONTAL, View
 
@@ -135,6 +138,7 @@ class Renderer:
         self.ambient = float(ambient)
         tris = geometry.triangles
         self._corner_vertex = tris.reshape(-1)
+        self._triangles = np.ascontiguousarray(tris, np.int32)
         # heads turn about the middle of the neutral's bounding box (the neck is not modelled)
         self.pivot = (geometry.neutral.min(0) + geometry.neutral.max(0)) / 2
 
@@ -168,17 +172,10 @@ class Renderer:
             ambient = float(view.ambient)
         if view.background is not None:
             background = (np.clip(np.asarray(view.background, np.float32), 0, 1) * 255).astype(np.uint8)[::-1]
-        lambert = np.clip(self.vertex_normals(vertices) @ light, 0, 1) * view.light_intensity
+        lambert = np.clip(raster.vertex_normals(vertices, self._triangles) @ light, 0, 1) * view.light_intensity
         shade = lambert * (1 - ambient) + ambient
-        vertex_rgb = (self.geometry.colors * shade[:, None])[:, ::-1] * 255   # BGR, 0..255
-        pix, tri, l1, l2 = visible_fragments(points, self.geometry.triangles, size)
-        corners = self.geometry.triangles[tri]
-        c0 = vertex_rgb[corners[:, 0]]
-        rgb = c0 + (vertex_rgb[corners[:, 1]] - c0) * l1[:, None] + (vertex_rgb[corners[:, 2]] - c0) * l2[:, None]
-        image = np.empty((size * size, 3), np.uint8)
-        image[:] = background
-        image[pix] = np.clip(rgb + 0.5, 0, 255).astype(np.uint8)
-        return image.reshape(size, size, 3)
+        vertex_bgr = (self.geometry.colors * shade[:, None])[:, ::-1] * 255   # BGR, 0..255
+        return raster.shade(points, self._triangles, vertex_bgr, background, size)
 
     def render(self, weights: np.ndarray | Sequence[float], view: View = FRONTAL) -> np.ndarray:
         """Render at a weight vector in the rig's shape order; HxWx3 uint8 BGR."""
