@@ -16,6 +16,10 @@ Sections:
   `--dense-samples` samples, MAE against the per-shape median (the paper: 0.07);
 - `turned_head`: the best sparse mapper on fresh frontal renders and on renders with the head turned
   15 degrees (yaw), and the cost of the generic neutral (no reference) against the rig's neutral.
+- `rename_baseline` (rigs whose shapes carry `arkit:` names): what a user gets without stage 2,
+  `mapper.rename` of the 52 scores onto the rig's names (each shape takes its first ARKit
+  score, so browInnerUp and cheekPuff feed both sides; clamped to [0, 1]), on the same held-out
+  renders as the sparse mappers.
 """
 
 from __future__ import annotations
@@ -32,7 +36,9 @@ import numpy as np
 
 from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.rigs.view import View
-from facegraph.plugins.training.trainer import DataOptions, DataSet, TrainOptions, error_report, fit, make_dataset
+from facegraph.plugins.face.blendshapes import NAMES as SCORE_NAMES
+from facegraph.plugins.training.trainer import (DataOptions, DataSet, TrainOptions, error_report, fit, make_dataset,
+                                                split)
 
 ROOT = Path(__file__).resolve().parents[1]
 OFFSETS = 1434
@@ -96,6 +102,13 @@ def main() -> int:
     out["sparse"], models = compare(rig, sparse, options)
     out["sparse"]["samples"] = {"used": len(sparse.weights), "no_face": sparse.dropped,
                                 "render_stage1_per_s": sparse.seconds.get("samples_per_s")}
+
+    if any(shape.arkit for shape in rig.shapes):   # a shape without an ARKit name gets 0
+        _, _, test = split(len(sparse.weights), options.val_fraction, options.test_fraction, options.seed)
+        scores = np.hstack([sparse.features[test][:, OFFSETS:], np.zeros((len(test), 1), np.float32)])
+        index = [SCORE_NAMES.index(shape.arkit[0]) if shape.arkit else -1 for shape in rig.shapes]
+        renamed = np.clip(scores[:, index], 0, 1)
+        out["rename_baseline"] = summary(error_report(renamed, sparse.weights[test], rig.names, rig.threshold))
 
     if args.dense_samples:
         drawn = int(round(args.dense_samples / (1 - options.val_fraction - options.test_fraction)))

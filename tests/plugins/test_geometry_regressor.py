@@ -234,3 +234,17 @@ def test_a_generic_neutral_reads_a_face_as_a_face():
     assert np.abs(offsets).max() < 0.3 and np.abs(offsets).mean() < 0.1
     assert np.argmax(np.abs(offsets).max(1)) in (61, 291, 306, 76, 308, 62, 292)   # the mouth corners
     assert math.dist(generic.neutral[468, :2], generic.neutral[[33, 133], :2].mean(0)) < 0.05
+
+
+def test_a_mapper_of_another_stage1_is_refused_after_the_geometric_one(tmp_path, renders):
+    from facegraph.plugins.face.blendshapes import NAMES, SET_NAME as SCORES
+    from facegraph.plugins.training.export import save_mlp
+    from facegraph.plugins.training.mlp import MLP, MLPConfig
+
+    path = tmp_path / "scores_mapper.onnx"
+    save_mlp(MLP.initialise(52, 2, MLPConfig(hidden=4)), path, NAMES, ("a", "b"),
+             {"regressor": SCORES, "stage1": "regressor.blendshapes"})
+    nodes = face_graph(str(renders), "x")[:3] + [
+        {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "geo.expression"}, "config": {"model": str(path)}}]
+    with pytest.raises(GraphError, match=f"expected Expression\\[{SCORES}\\], found Expression\\[{SET_NAME}\\]"):
+        build_graph({"version": 1, "nodes": nodes}, extra_types=TESTING_TYPES)
