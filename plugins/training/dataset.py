@@ -87,9 +87,22 @@ _worker: dict = {}
 
 
 def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str = "rig") -> None:
+    """Build this worker's renderer and stage 1. A failure is kept and raised by the first task:
+    a Pool replaces a worker whose initializer raises, forever, so raising here would hang."""
+    try:
+        _build_worker(rig_path, size, info, model, neutral)
+    except Exception as exc:  # any failure: the parent re-raises it from the first chunk
+        _worker.clear()
+        # as a plain FacegraphError: it must survive pickling back to the parent (ConfigError's does not)
+        message = str(exc) if isinstance(exc, FacegraphError) else f"render worker: {type(exc).__name__}: {exc}"
+        _worker["error"] = FacegraphError(message)
+
+
+def _build_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str) -> None:
     from facegraph.plugins.rigs.render import Renderer
     from facegraph.plugins.rigs.rig import load_rig
 
+    _worker.pop("error", None)
     rig = load_rig(rig_path)
     renderer = Renderer.for_rig(rig, size)
     stage1 = Stage1(info, model)
@@ -100,6 +113,8 @@ def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral
 
 def _render_chunk(task: tuple[int, np.ndarray, list | None]) -> tuple[int, np.ndarray, np.ndarray]:
     start, weights, views = task
+    if "error" in _worker:
+        raise _worker["error"]
     renderer, stage1 = _worker["renderer"], _worker["stage1"]
     out = np.full((len(weights), len(stage1.names)), np.nan, np.float32)
     found = np.zeros(len(weights), bool)

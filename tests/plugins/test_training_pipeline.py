@@ -277,3 +277,17 @@ def test_a_graph_on_a_folder_of_renders_reproduces_rig_eval(trained, rig, tmp_pa
     assert abs(errors.mean() - report["held_out"]["mae"]) <= 0.01
     active = drawn > rig.threshold
     assert abs(errors[active].mean() - report["held_out"]["mae_active"]) <= 0.01
+
+
+def test_a_rig_whose_neutral_shows_no_face_is_one_line_not_a_hang(tmp_path, cli):
+    """A worker whose set-up fails reports it through its first task (a Pool respawns failed initialisers forever)."""
+    import re
+
+    text = re.sub(r"\nrender:.*", "", FACS50.read_text().replace("path: facs50.gltf",
+                                                                f"path: {FACS50.parent / 'facs50.gltf'}"))
+    rig = tmp_path / "tiny.yaml"
+    rig.write_text(text + "\nrender: {fill: 0.03}\n")          # a face 8 px wide: nothing to track
+    code, _, err = cli("rig", "train", rig, "--samples", "80", "--workers", "2", "--out", tmp_path / "m.onnx",
+                       "--quiet")
+    assert code == 1 and "finds no face on the rig's neutral render" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
