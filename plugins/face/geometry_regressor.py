@@ -12,8 +12,9 @@ The neutral reference, in order of precedence:
    calibration store and loaded from it on the next run;
 2. `image`: the face in `neutral_image` (e.g. the rig's neutral render, to score a mapper on
    renders of the rig: `facegraph rig render RIG -o neutral.png`);
-3. `estimated` (video mode, `estimate: true`): the per-coordinate median of the last 600
-   faces, used once 30 were seen: the performer's resting face, with no capture;
+3. `estimated` (video mode, `estimate: true`): the per-coordinate median of the faces of the
+   last 600 frames (one in four), used once 29 were seen: the performer's resting face, with no
+   capture;
 4. `generic`: MediaPipe's canonical face (neutral.py). Image mode (stills) keeps no state
    across images, so a still with neither 1 nor 2 is read against the generic face.
 Each face's meta["neutral"] says which was used; changes are logged.
@@ -103,6 +104,7 @@ class GeometryRegressor(Regressor):
         super().__init__(config, mode, node_id)
         c = config
         self.label = f"node '{node_id}'" if node_id else "regressor.geometry"
+        self._names = self.names_for(c)   # once: a frame's FaceExpression shares this tuple
         self.generic = CanonicalFrame(generic_neutral(c.model))
         self.fixed: tuple[str, CanonicalFrame] | None = None
         self.estimates: dict[int, tuple[NeutralEstimate, CanonicalFrame | None]] = {}
@@ -128,7 +130,7 @@ class GeometryRegressor(Regressor):
                                 f"{exc.strerror or exc}") from None
         if node_id:  # in a graph; Stage1 (training) sets the rig's neutral next
             log.info("%s: neutral reference: %s", self.label, self.fixed[0] if self.fixed else
-                     ("generic until 30 faces are seen, then estimated" if self._estimating() else "generic"))
+                     ("generic until 29 faces are seen, then estimated" if self._estimating() else "generic"))
 
     def _estimating(self) -> bool:
         return self.config.estimate and self.mode == VIDEO
@@ -176,7 +178,7 @@ class GeometryRegressor(Regressor):
             meta.update(extra)
         if not np.isfinite(values).all():
             raise ValueError("the alignment gave non-finite offsets")
-        return FaceExpression(self.names, values, pose, face.track_id, meta)
+        return FaceExpression(self._names, values, pose, face.track_id, meta)
 
     def _observe(self, track_id: int, aligned: np.ndarray) -> None:
         """Feed a capture in progress, or the track's running estimate."""

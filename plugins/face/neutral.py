@@ -42,24 +42,30 @@ def generic_neutral(model: str = "") -> np.ndarray:
 
 
 class NeutralEstimate:
-    """The per-coordinate median of the last `window` faces (in one canonical frame).
+    """The per-coordinate median of recent faces (in one canonical frame): one face in `stride` is
+    kept, the last `window` of those.
 
     Expressions come and go while each part of the face rests most of the time, so the median
-    over some seconds is the resting face: a robust estimate that needs no capture. It is
-    `None` until `min_frames` faces were seen, then refreshed every `refresh` faces.
+    over some seconds is the resting face: a robust estimate that needs no capture. It is `None`
+    until `min_kept` faces were kept, then refreshed every `refresh` kept faces. The defaults
+    span the last 600 frames (20 s at 30 fps) with a median of 150 faces (~9 ms, once a second).
     """
 
-    def __init__(self, window: int = 600, min_frames: int = 30, refresh: int = 15):
+    def __init__(self, window: int = 150, stride: int = 4, min_kept: int = 8, refresh: int = 8):
         self.frames: deque[np.ndarray] = deque(maxlen=window)
-        self.min_frames, self.refresh = min_frames, refresh
+        self.stride, self.min_kept, self.refresh = stride, min_kept, refresh
         self._current: np.ndarray | None = None
+        self._seen = 0
         self._since = 0
 
     def add(self, points: np.ndarray) -> bool:
-        """Add one face; True when the estimate changed."""
+        """Offer one face; True when the estimate changed."""
+        self._seen += 1
+        if (self._seen - 1) % self.stride:
+            return False
         self.frames.append(np.asarray(points, np.float32))
         self._since += 1
-        if len(self.frames) < self.min_frames or (self._current is not None and self._since < self.refresh):
+        if len(self.frames) < self.min_kept or (self._current is not None and self._since < self.refresh):
             return False
         self._current = np.median(np.stack(self.frames), axis=0).astype(np.float64)
         self._since = 0
@@ -70,4 +76,5 @@ class NeutralEstimate:
 
     @property
     def count(self) -> int:
-        return len(self.frames)
+        """Faces seen so far."""
+        return self._seen

@@ -169,11 +169,12 @@ def test_a_running_estimate_replaces_the_generic_neutral_in_video_mode(monkeypat
     labels = []
     for i in range(40):
         points = performer + rng.normal(scale=0.05, size=performer.shape)
-        if i % 4 == 0:
+        if i % 3 == 0:
             points[14, 1] += 8.0          # now and then an expression
         face = regressor.run(FaceInput(None, FaceLandmarks(points, 1.0), None, (256, 256)))
         labels.append(face.meta["neutral"])
-    assert labels[:29] == ["generic"] * 29 and labels[-1] == "estimated"
+    # one face in four is kept; the 8th kept (frame 29) starts the estimate
+    assert labels[:28] == ["generic"] * 28 and labels[28:] == ["estimated"] * 12
     # the estimate is the resting face: a resting frame reads near zero, the expression does not
     rest = regressor.run(FaceInput(None, FaceLandmarks(performer, 1.0), None, (256, 256))).values.reshape(478, 3)
     assert np.abs(rest).max() < 0.5
