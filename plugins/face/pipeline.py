@@ -2,6 +2,9 @@
 
     tracker = FaceLandmarker(threads=1, tracking=True)     # model from the store
     faces = tracker.process(frame_bgr)                     # [FaceResult], one per face
+    # any stage 1 on top, the very object its graph node runs (plugins/face/regressor.py):
+    geometry = GeometryRegressor(GeometryRegressor.config(neutral_image="me.png"), "video")
+    faces = FaceLandmarker(regressor=geometry).process(frame_bgr)    # faces[0].expression
 
 The graph nodes use the same pieces (BlazeFace, FaceTracker, Blendshapes, PoseSolver);
 this class just calls them in sequence without threads, which is what a per-frame latency
@@ -14,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from facegraph.engine.face_values import FaceExpression, FaceLandmarks
+
 from . import bundle
 from .blazeface import BlazeFace
 from .blendshapes import Blendshapes
@@ -21,6 +26,7 @@ from .crops import check_frame
 from .facemesh import FaceMesh, FaceTracker
 from .geometry import parse_canonical_face
 from .pose import PoseSolver
+from .regressor import FaceInput, Regressor
 
 
 @dataclass(frozen=True)
@@ -30,6 +36,7 @@ class FaceResult:
     presence: float
     blendshapes: np.ndarray | None  # (52,)
     matrix: np.ndarray | None       # (4, 4) facial transformation matrix
+    expression: FaceExpression | None = None   # the `regressor`'s reading, when one is given
 
 
 class FaceLandmarker:
@@ -37,12 +44,16 @@ class FaceLandmarker:
 
     def __init__(self, model: str = "", threads: int = 1, max_faces: int = 1, tracking: bool = True,
                  min_score: float = 0.5, min_presence: float = 0.5, blendshapes: bool = True, pose: bool = True,
-                 smoothing: bool = True, backend: str = "auto"):
+                 smoothing: bool = True, backend: str = "auto", regressor: Regressor | None = None):
         self.detector = BlazeFace(bundle.load(model, bundle.DETECTOR, threads, backend), min_score, max_faces=max_faces)
         self.tracker = FaceTracker(FaceMesh(bundle.load(model, bundle.LANDMARKS, threads, backend)), max_faces,
                                    min_presence, tracking, smoothing=smoothing)
         self.blendshapes = Blendshapes(bundle.load(model, bundle.BLENDSHAPES, threads, backend)) if blendshapes else None
         self.pose = PoseSolver(parse_canonical_face(bundle.member(model, bundle.GEOMETRY))) if pose else None
+        if regressor is not None and "faces" in type(regressor).needs:
+            raise ValueError(f"{type(regressor).__name__} reads detection boxes, not landmarks: run it on "
+                             "detector results (see plugins/training/stage1.py)")
+        self.regressor = regressor
 
     def process(self, frame: np.ndarray, t: float | None = None) -> list[FaceResult]:
         """The faces of one frame; `t` (seconds) enables the tracking mode's landmark smoothing."""
@@ -56,5 +67,9 @@ class FaceLandmarker:
                 scores = self.blendshapes.scores(face.points[:, :2] * (w, h))
             if self.pose is not None:
                 matrix = self.pose.matrix(face.points, w, h)
-            out.append(FaceResult(face.track_id, face.points, face.presence, scores, matrix))
+            expression = None
+            if self.regressor is not None:   # it reads pixel landmarks, as its node gets them
+                landmarks = FaceLandmarks(face.points * (w, h, w), face.presence, face.track_id)
+                expression = self.regressor.run(FaceInput(frame, landmarks, None, (w, h)))
+            out.append(FaceResult(face.track_id, face.points, face.presence, scores, matrix, expression))
         return out

@@ -249,3 +249,16 @@ def test_a_mapper_of_another_stage1_is_refused_after_the_geometric_one(tmp_path,
         {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "geo.expression"}, "config": {"model": str(path)}}]
     with pytest.raises(GraphError, match=f"expected Expression\\[{SCORES}\\], found Expression\\[{SET_NAME}\\]"):
         build_graph({"version": 1, "nodes": nodes}, extra_types=TESTING_TYPES)
+
+
+def test_the_python_api_runs_the_same_regressor_object_as_the_node(renders):
+    """FaceLandmarker(regressor=...) gives what regressor.geometry gives in a graph on the same still."""
+    model_ready()
+    from facegraph.plugins.face.pipeline import FaceLandmarker
+
+    config = {"neutral_image": str(renders / "0.png"), "pose": False}
+    regressor = GeometryRegressor(GeometryRegressor.config(**config), "image")
+    faces = FaceLandmarker(tracking=False, smoothing=False, regressor=regressor).process(cv2.imread(str(renders / "1.png")))
+    _, values = run(face_graph(str(renders / "1.png"), "api", config), "api")
+    np.testing.assert_allclose(faces[0].expression.values, values[0].faces[0].values, atol=1e-4)
+    assert faces[0].expression.meta["neutral"] == "image"
