@@ -1,4 +1,4 @@
-"""The `facegraph` command: run, validate, nodes, describe."""
+"""The `facegraph` command: run, validate, nodes, describe, devices (models, rig: their own modules)."""
 
 from __future__ import annotations
 
@@ -6,20 +6,31 @@ import argparse
 import json
 import logging
 import sys
+from importlib import metadata
 from pathlib import Path
 
 from .errors import FacegraphError, GraphError, GraphErrors
 from .graph import load_graph
 from .registry import load_registry
+from . import cli_devices
 from . import cli_models
 from . import cli_rig
 
 log = logging.getLogger("facegraph")
 
 
+def _version() -> str:
+    """The installed package's version (pyproject.toml), or 'unknown' when run from a bare checkout."""
+    try:
+        return metadata.version("facegraph")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="facegraph", description="Face -> character animation dataflow engine")
     parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logs")
+    parser.add_argument("--version", action="version", version=f"facegraph {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = sub.add_parser("run", help="run a graph")
@@ -37,6 +48,7 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("nodes", help="list node types")
     describe = sub.add_parser("describe", help="show a node type's ports and config")
     describe.add_argument("type", metavar="TYPE")
+    cli_devices.add_parser(sub)
     cli_models.add_parser(sub)
     cli_rig.add_parser(sub)
     return parser
@@ -101,7 +113,7 @@ def _cmd_describe(args) -> int:
 
 
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "nodes": _cmd_nodes, "describe": _cmd_describe,
-            "models": cli_models.run, "rig": cli_rig.run}
+            "devices": cli_devices.run, "models": cli_models.run, "rig": cli_rig.run}
 
 
 def main(argv: list[str] | None = None) -> int:

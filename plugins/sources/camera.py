@@ -1,8 +1,7 @@
-"""source.camera: V4L2 capture through OpenCV, reporting the granted mode and surviving unplugging."""
+"""source.camera: capture through OpenCV's camera backend for the OS, reporting the granted mode and surviving unplugging."""
 
 from __future__ import annotations
 
-import glob
 import logging
 import os
 import time
@@ -15,19 +14,9 @@ from facegraph.engine.ports import FRAME
 
 log = logging.getLogger("facegraph")
 
-BACKENDS = {"v4l2": cv2.CAP_V4L2, "any": cv2.CAP_ANY}
+from .camera_backends import BACKENDS, BackendError, Plan, devices_line, list_devices, plan
 
-
-def list_devices() -> list[str]:
-    """'/dev/videoN (name)' for every V4L2 node on this machine (sysfs gives the names)."""
-    found = []
-    for path in sorted(glob.glob("/dev/video*"), key=lambda p: int(p[10:]) if p[10:].isdigit() else 1 << 30):
-        try:
-            with open(f"/sys/class/video4linux/{os.path.basename(path)}/name", encoding="utf-8") as f:
-                found.append(f"{path} ({f.read().strip()})")
-        except OSError:
-            found.append(path)
-    return found
+__all__ = ["CameraSource", "list_devices"]
 
 
 def fourcc_text(code: float) -> str:
@@ -37,26 +26,28 @@ def fourcc_text(code: float) -> str:
 
 
 class CameraSource(Source):
-    """Frames from a V4L2 camera (HxWx3 uint8, BGR order), via OpenCV's V4L2 backend.
+    """Frames from a camera (HxWx3 uint8, BGR order), via OpenCV's camera backend for the OS.
 
-    `device` is an index (0 = /dev/video0) or a path. The requested mode is applied as
+    `device` is an index or a path. With `backend: auto` an index opens through V4L2 on Linux
+    (and must exist as /dev/videoN), DirectShow on Windows, AVFoundation on macOS
+    (camera_backends.plan). The requested mode is applied as
     FOURCC, size, fps, and the mode the device actually granted (from the first frame and
     the driver) is logged. A missing device stops start-up with one line listing the devices
     that exist. A device that disappears mid-run is retried with backoff (logged once) and
     the stream resumes when it returns; `seq` keeps counting, `t` is the capture time.
-    `backend: any` lets OpenCV pick (e.g. a stream URL, or a video file to rehearse with).
+    A path or URL with `auto` or `any` lets OpenCV pick (e.g. a stream URL, or a video file).
     """
 
     type_name = "source.camera"
     outputs = {"frame": Output(FRAME, "HxWx3 uint8, BGR (OpenCV order)")}
     config_schema = Schema(
-        device=Field((int, str), 0, "index (0 = /dev/video0) or device path"),
+        device=Field((int, str), 0, "index (0 = the first camera; /dev/video0 on Linux) or device path"),
         width=Field(int, 640, "requested width; 0 = the device's default", min=0),
         height=Field(int, 480, "requested height; 0 = the device's default", min=0),
         fps=Field(float, 30.0, "requested frame rate; 0 = the device's default", min=0),
         fourcc=Field(str, "", "requested pixel format, e.g. MJPG or YUYV; '' = the device's default"),
-        backend=Field(str, "v4l2", "OpenCV capture backend: v4l2, or any (OpenCV chooses)",
-                      choices=tuple(BACKENDS)),
+        backend=Field(str, "auto", "OpenCV capture backend: auto (the OS's), v4l2, dshow, msmf, avfoundation, "
+                      "or any (OpenCV chooses)", choices=tuple(BACKENDS)),
         retry_max=Field(float, 5.0, "longest wait between reopen attempts after losing the device, s",
                         min=0.05),
     )
@@ -70,14 +61,12 @@ class CameraSource(Source):
 
     @property
     def target(self) -> str:
-        device = self.config.device
-        return f"/dev/video{device}" if isinstance(device, int) else device
+        return self.plan.label
 
     def _capture(self) -> cv2.VideoCapture | None:
         """Open and configure the device; None when it cannot be opened."""
         cfg = self.config
-        device = cfg.device if isinstance(cfg.device, int) and cfg.backend == "v4l2" else self.target
-        cap = cv2.VideoCapture(device, BACKENDS[cfg.backend])
+        cap = cv2.VideoCapture(self.plan.target, self.plan.api)
         if not cap.isOpened():
             cap.release()
             return None
@@ -92,21 +81,24 @@ class CameraSource(Source):
         cap.set(cv2.CAP_PROP_BUFFERSIZE, 1)  # a live source wants the newest frame, not a backlog
         return cap
 
-    def _devices_line(self) -> str:
-        devices = list_devices()
-        return "devices found: " + (", ".join(devices) if devices else "none (no /dev/video* on this machine)")
+    def _present(self) -> bool:
+        """False when the plan names a path that is not there (a camera unplugged on Linux)."""
+        return self.plan.must_exist is None or os.path.exists(self.plan.must_exist)
 
     def open(self, ctx):
         super().open(ctx)
         cfg = self.config
-        if cfg.backend == "v4l2" and not os.path.exists(self.target):
-            raise NodeError(f"config 'device': no camera {self.target}; {self._devices_line()}")
-        if cfg.backend == "any" and "://" not in self.target and not os.path.exists(self.target):
-            raise NodeError(f"config 'device': {self.target} does not exist; {self._devices_line()}")
+        try:
+            self.plan: Plan = plan(cfg.device, cfg.backend)
+        except BackendError as exc:
+            raise NodeError(f"config 'backend': {exc}") from None
+        if not self._present():
+            what = "no camera" if isinstance(cfg.device, int) or self.plan.backend == "v4l2" else "no such file"
+            raise NodeError(f"config 'device': {what} {self.target}; {devices_line()}")
         self.cap = self._capture()
         if self.cap is None:
-            raise NodeError(f"config 'device': cannot open {self.target} (busy, no permission, or not a "
-                            f"capture device); {self._devices_line()}")
+            raise NodeError(f"config 'device': cannot open {self.target} with backend {self.plan.backend} "
+                            f"(no camera there, busy, no permission, or not a capture device); {devices_line()}")
         ok, frame = self.cap.read()
         if not ok or frame is None:
             self.cap.release()
@@ -126,7 +118,7 @@ class CameraSource(Source):
         delay, attempts = 0.1, 0
         while self.ctx.sleep(delay):
             attempts += 1
-            cap = self._capture() if os.path.exists(self.target) or "://" in self.target else None
+            cap = self._capture() if self._present() else None
             ok, frame = cap.read() if cap is not None else (False, None)
             if ok and frame is not None:
                 self.cap, self._pending = cap, frame

@@ -106,3 +106,15 @@ def test_console_script_runs_as_a_subprocess(write_graph, tmp_path):
     proc = run_facegraph("run", path)
     assert proc.returncode == 0, proc.stderr
     assert len(proc.stdout.splitlines()) == 2
+
+
+def test_version_is_the_installed_package_version(cli, capsys):
+    from importlib import metadata
+
+    import pytest
+
+    with pytest.raises(SystemExit) as stop:
+        cli("--version")
+    assert stop.value.code == 0
+    assert capsys.readouterr().out == f"facegraph {metadata.version('facegraph')}\n"
+    assert metadata.version("facegraph")[0].isdigit()
