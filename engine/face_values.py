@@ -8,6 +8,7 @@ scaled like x, as MediaPipe's landmarks are).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -106,6 +107,29 @@ class Pose:
     def to_json(self) -> dict:
         return {"yaw": float(self.yaw), "pitch": float(self.pitch), "roll": float(self.roll),
                 "translation": self.translation.tolist()}
+
+
+@dataclass(frozen=True, slots=True)
+class Gaze:
+    """Per-eye gaze in degrees, the head's axes and signs: yaw > 0 looks toward the subject's left
+    (as a positive head yaw turns), pitch > 0 looks down (as a positive head pitch nods)."""
+
+    left_yaw: float
+    left_pitch: float
+    right_yaw: float
+    right_pitch: float
+
+    def as_tuple(self) -> tuple[float, float, float, float]:
+        return (self.left_yaw, self.left_pitch, self.right_yaw, self.right_pitch)
+
+    def is_finite(self) -> bool:
+        return all(math.isfinite(v) for v in self.as_tuple())
+
+    def scaled(self, amount: float) -> "Gaze":
+        return Gaze(*(v * amount for v in self.as_tuple()))
+
+    def to_json(self) -> dict:
+        return dict(zip(("left_yaw", "left_pitch", "right_yaw", "right_pitch"), map(float, self.as_tuple())))
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from .face_values import Gaze, Pose
+
 
 @dataclass(frozen=True, slots=True)
 class Weights:
@@ -15,12 +17,16 @@ class Weights:
 
     `face` is False when a mapper had no face to map (the hold filter eases then);
     `values` is read-only so a packet shared by two consumers cannot be altered.
+    `pose` and `gaze` are the head pose and eye gaze of the face the weights were mapped
+    from (None: not known, or no face); filters keep them, sinks that speak a pose send them.
     """
 
     names: tuple[str, ...]
     values: np.ndarray
     face: bool = True
     meta: Mapping[str, Any] = field(default_factory=dict)
+    pose: Pose | None = None
+    gaze: Gaze | None = None
 
     def __post_init__(self) -> None:
         values = self.values
@@ -48,7 +54,7 @@ class Weights:
     def replace(self, values: Sequence[float] | np.ndarray, face: bool | None = None) -> "Weights":
         """Same names, new values."""
         return Weights(self.names, np.asarray(values, np.float32), self.face if face is None else face,
-                       self.meta)
+                       self.meta, self.pose, self.gaze)
 
     def to_json(self) -> dict[str, float]:
         """The JSON form used by sink.jsonl: {name: value}."""

@@ -2,9 +2,10 @@
 
 A stream is seen as *tracks*: a Weights stream is one track (key ""), an Expression has one
 track per face (key = track_id; faces sharing an id get (track_id, n) keys so their states do
-not mix). Each track is (names, values, pose). Per-track states are kept for the
+not mix). Each track is (names, values, pose); a Weights track's pose is the one its mapper kept. Per-track states are kept for the
 `MAX_TRACKS` most recent keys only: trackers hand out new ids whenever a face is re-found. `ChannelFilter` is the
-base node: it checks the input type, repairs non-finite values, and hands each track of a
+base node: it checks the input type, repairs non-finite values (a NaN pose becomes the last good
+pose or None, a NaN gaze None), and hands each track of a
 packet that has a face to `filter_track`; packets without a face pass through untouched
 (filter.hold is the node that decides what "no face" looks like).
 """
@@ -67,8 +68,8 @@ def remember(states: dict, key: Hashable, state: Any) -> Any:
 def map_tracks(value: Weights | Expression, fn: TrackFn) -> Weights | Expression:
     """A value of the same type whose every track went through `fn`."""
     if isinstance(value, Weights):
-        values, _ = fn(WEIGHTS_KEY, value.names, value.values, None)
-        return value.replace(values)
+        values, pose = fn(WEIGHTS_KEY, value.names, value.values, value.pose)
+        return dataclasses.replace(value.replace(values), pose=pose)
     faces = []
     for key, face in zip(track_keys(value), value.faces):
         values, pose = fn(key, face.names, face.values, face.pose)
@@ -113,8 +114,14 @@ class Sanitizer:
             total += bad
             return values, pose
 
-        if isinstance(value, Weights) and np.isfinite(value.values).all():
-            return value, 0  # the common case: no copy
+        if isinstance(value, Weights):
+            if value.gaze is not None and not value.gaze.is_finite():
+                total += 1
+                value = dataclasses.replace(value, gaze=None)  # no gaze beats a NaN gaze
+            if np.isfinite(value.values).all() and (value.pose is None or pose_is_finite(value.pose)):
+                if value.pose is not None and learn:
+                    remember(self.good_pose, WEIGHTS_KEY, value.pose)
+                return value, total  # the common case: no copy
         if isinstance(value, Expression) and all(
                 np.isfinite(f.values).all() and (f.pose is None or pose_is_finite(f.pose)) for f in value.faces):
             for key, f in zip(track_keys(value), value.faces):
@@ -137,7 +144,8 @@ class ChannelFilter(Node):
         """The packet's value, type-checked, with non-finite numbers replaced (and counted)."""
         value = packet.value
         check_value(value)
-        if isinstance(value, Weights) and value.face and np.isfinite(value.values).all():
+        if (isinstance(value, Weights) and value.face and value.pose is None and value.gaze is None
+                and np.isfinite(value.values).all()):
             self.sanitizer.good[WEIGHTS_KEY] = (value.names, value.values)  # one key: no pruning needed
             return value  # hot path: one finite check, no copies
         value, bad = self.sanitizer.clean(value)

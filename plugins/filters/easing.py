@@ -29,12 +29,17 @@ def scale_value(value: Weights | Expression, amount: float, ease_pose_too: bool 
                 meta: dict | None = None) -> Weights | Expression:
     """`value` moved toward neutral: values * amount (amount 1 = unchanged, 0 = all zeros).
 
-    An Expression's pose moves toward facing the camera by the same amount when `ease_pose_too`.
+    The pose (and a Weights' gaze) moves toward facing the camera by the same amount when `ease_pose_too`.
     `meta` is merged into the value's meta (Weights and each FaceExpression).
     """
     if isinstance(value, Weights):
+        pose, gaze = value.pose, value.gaze
+        if pose is not None and ease_pose_too:
+            pose = ease_pose(pose, 1.0 - amount)
+        if gaze is not None and ease_pose_too:
+            gaze = gaze.scaled(amount)
         return Weights(value.names, np.asarray(value.values, np.float32) * np.float32(amount), True,
-                       {**value.meta, **(meta or {})})
+                       {**value.meta, **(meta or {})}, pose, gaze)
     faces = []
     for face in value.faces:
         pose = face.pose

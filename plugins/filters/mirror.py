@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, Schema
+from facegraph.engine.face_values import Gaze
 from facegraph.engine.hookspecs import hookimpl
+from facegraph.engine.values import Weights
 
 from .channels import ChannelFilter
 from .pose import mirror_pose
@@ -61,7 +64,8 @@ class Mirror(ChannelFilter):
 
     Pairs are found by name: Left/Right (ARKit), left/right, _L/_R, .L/.R at the end of a
     word; `pairs` adds explicit ones. Names without a partner pass unchanged. With `pose`
-    (default) an Expression's head pose is mirrored too: yaw and roll change sign, pitch stays.
+    (default) the head pose (of an Expression, or kept on Weights) is mirrored too: yaw and roll
+change sign, pitch stays; a Weights' gaze swaps eyes and its yaw changes sign.
     """
 
     type_name = "filter.mirror"
@@ -89,6 +93,13 @@ class Mirror(ChannelFilter):
         if pose is not None and self.config.pose:
             pose = mirror_pose(pose)
         return np.asarray(values)[perm], pose
+
+    def process(self, packets):
+        out = super().process(packets)
+        if isinstance(out, Weights) and out.gaze is not None and self.config.pose:
+            g = out.gaze  # the eyes swap sides and look the other way sideways
+            out = dataclasses.replace(out, gaze=Gaze(-g.right_yaw, g.right_pitch, -g.left_yaw, g.left_pitch))
+        return out
 
 
 @hookimpl

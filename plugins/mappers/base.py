@@ -4,6 +4,8 @@ A mapper picks one face per frame (config `face`: `largest`, `first`, or a track
 emits one Weights per input packet. A frame without that face gives Weights with
 `face=False` (all zeros), which filter.hold eases from. Subclasses implement
 `map_face(face) -> values` and set `self.names` (the output names) in `open`.
+The Weights carry the mapped face's head pose and its gaze (from the eyeLook* scores, see
+plugins/mappers/gaze.py), so sinks can send them.
 
 "largest" ranks faces by meta["box"] area, else meta["scale"], else nearness of the pose
 translation (smallest |z|); with none of these it is the first face.
@@ -20,6 +22,8 @@ from facegraph.engine.errors import ConfigError
 from facegraph.engine.face_values import Expression, FaceExpression
 from facegraph.engine.ports import EXPRESSION, WEIGHTS
 from facegraph.engine.values import Weights
+
+from .gaze import GazeReader
 
 
 def _face_choice(value) -> str | None:
@@ -82,7 +86,10 @@ class Mapper(Node):
         face = pick_face(expression, self.config.face)
         if face is None:
             return Weights(names, np.zeros(len(names), np.float32), face=False)
-        return Weights(names, map_face(face))
+        reader = self.__dict__.get("_gaze")
+        if reader is None:
+            reader = self.__dict__.setdefault("_gaze", GazeReader())
+        return Weights(names, map_face(face), pose=face.pose, gaze=reader(face))
 
 
 def column_index(expected: tuple[str, ...], found: tuple[str, ...], where: str) -> np.ndarray | None:

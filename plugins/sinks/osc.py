@@ -1,4 +1,4 @@
-"""sink.osc: blendshape weights over OSC/UDP, as the VMC protocol or ARKit-named addresses."""
+"""sink.osc: blendshape weights, head pose and gaze over OSC/UDP, as the VMC protocol or ARKit-named addresses."""
 
 from __future__ import annotations
 
@@ -16,9 +16,15 @@ from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
 
+from .head import eye_rotation, fraction, quaternion_xyzw, to_unity, usable_gaze, usable_pose
+
 log = logging.getLogger("facegraph")
 
 VMC_VAL, VMC_APPLY = "/VMC/Ext/Blend/Val", "/VMC/Ext/Blend/Apply"
+VMC_BONE, VMC_OK, VMC_TIME = "/VMC/Ext/Bone/Pos", "/VMC/Ext/OK", "/VMC/Ext/T"
+NAME_CASES = ("keep", "lower", "upper", "pascal", "camel")
+ARKIT_HEAD = ("headYaw", "headPitch", "headRoll")
+ARKIT_EYES = ("leftEyeYaw", "leftEyePitch", "rightEyeYaw", "rightEyePitch")
 DEFAULT_PORTS = {"vmc": 39539, "arkit": 9000}
 _OSC_FORBIDDEN = re.compile(r"[\s#*,?\[\]{}/]")  # characters OSC reserves in address parts
 _BUNDLE_HEADER = 16  # "#bundle\0" + timetag
@@ -35,6 +41,28 @@ def message(address: str, *args) -> bytes:
 
 
 _VMC_APPLY_MESSAGE = message(VMC_APPLY)
+# /VMC/Ext/OK loaded=1, calibration state=3 (calibrated), calibration mode=0, tracking=1 (face) or 0
+_VMC_OK = {True: message(VMC_OK, 1, 3, 0, 1), False: message(VMC_OK, 1, 3, 0, 0)}
+_VMC_TIME_HEAD = message(VMC_TIME, 0.0)[:-4]
+_BONE_HEADS = {name: message(VMC_BONE, name, *[0.0] * 7)[:-28] for name in ("Head", "Neck", "LeftEye", "RightEye")}
+
+
+def cased(name: str, case: str) -> str:
+    """`name` in a name case: keep, lower, upper, pascal (EyeBlinkLeft), camel (eyeBlinkLeft)."""
+    if case == "lower":
+        return name.lower()
+    if case == "upper":
+        return name.upper()
+    if case == "pascal":
+        return name[:1].upper() + name[1:]
+    if case == "camel":
+        return name[:1].lower() + name[1:]
+    return name
+
+
+def bone(name: str, rotation: np.ndarray) -> bytes:
+    """/VMC/Ext/Bone/Pos name, position (0, 0, 0), quaternion x y z w of a Unity-axes rotation."""
+    return _BONE_HEADS[name] + struct.pack(">7f", 0.0, 0.0, 0.0, *quaternion_xyzw(rotation))
 
 
 class FrameEncoder:
@@ -45,13 +73,14 @@ class FrameEncoder:
     only appends its big-endian float32 values: no per-frame address building or checks.
     """
 
-    def __init__(self, protocol: str, prefix: str, single: bool):
-        self.protocol, self.prefix = protocol, prefix
+    def __init__(self, protocol: str, prefix: str, single: bool, name_case: str = "keep"):
+        self.protocol, self.prefix, self.name_case = protocol, prefix, name_case
         self.single = single and protocol == "arkit"   # one message carrying every value
         self._names: tuple[str, ...] | None = None
         self._heads: list[bytes] = []
 
-    def _build(self, names: tuple[str, ...]) -> None:
+    def _build(self, given: tuple[str, ...]) -> None:
+        names = tuple(cased(n, self.name_case) for n in given)
         if self.single:
             full = message(self.prefix, *[0.0] * len(names))
             heads = [full[:-4 * len(names)] if names else full]
@@ -62,7 +91,7 @@ class FrameEncoder:
                 if not name or _OSC_FORBIDDEN.search(name):
                     raise ValueError(f"shape name {name!r} cannot be an OSC address part")
             heads = [message(f"{self.prefix}/{name}", 0.0)[:-4] for name in names]
-        self._names, self._heads = names, heads
+        self._names, self._heads = given, heads
 
     def messages(self, names: tuple[str, ...], values: np.ndarray) -> list[bytes]:
         """The frame's messages; VMC ends with one /VMC/Ext/Blend/Apply."""
@@ -94,9 +123,13 @@ def bundles(messages: list[bytes], max_datagram: int) -> list[bytes]:
 class OscSink(Sink):
     """Sends weights over OSC/UDP: `vmc` (VSeeFace, Warudo, VNyan) or `arkit` addresses.
 
-    vmc: per frame one bundle of `/VMC/Ext/Blend/Val` (name, float) per shape and a final
-    `/VMC/Ext/Blend/Apply`. arkit: `{prefix}/{name}` (float) per shape, or with `single: true`
-    one `{prefix}` message with every value in the upstream order. Names go out as given.
+    vmc: per frame one bundle of `/VMC/Ext/OK` and `/VMC/Ext/T` (`status`), `/VMC/Ext/Bone/Pos`
+    for Head (`head`; with `neck` Neck and Head share the rotation half and half) and
+    LeftEye/RightEye (`eyes`) in Unity's axes, then `/VMC/Ext/Blend/Val` (name, float) per
+    shape and a final `/VMC/Ext/Blend/Apply`. No face (or a NaN pose): OK says tracking 0 and
+    no bones are sent. arkit: `{prefix}/{name}` (float) per shape, or with `single: true` one
+    `{prefix}` message with every value in the upstream order, plus `{prefix}/headYaw`,
+    headPitch, headRoll, leftEyeYaw, ... in degrees when known. Names go out in `name_case`.
     `bundle: false` sends each message as its own datagram; `max_datagram` splits bundles
     (Apply stays last). A refused or unreachable target is a counted error, never fatal.
     """
@@ -113,6 +146,13 @@ class OscSink(Sink):
         bundle=Field(bool, True, "one OSC bundle per frame (false: one datagram per message)"),
         max_datagram=Field(int, 0, "split bundles above this many bytes (e.g. 1400 off-host); 0 = never",
                            min=0),
+        name_case=Field(str, "keep", "shape names as given (keep), lower, upper, pascal (EyeBlinkLeft) or "
+                                     "camel (eyeBlinkLeft); VMC receivers match names case-sensitively",
+                        choices=NAME_CASES),
+        head=Field(bool, True, "send the head rotation (vmc: Head bone; arkit: headYaw/Pitch/Roll)"),
+        neck=Field(bool, False, "vmc: also a Neck bone, sharing the head rotation half and half"),
+        eyes=Field(bool, True, "send the eye rotations (vmc: LeftEye/RightEye bones; arkit: *EyeYaw/Pitch)"),
+        status=Field(bool, True, "vmc: /VMC/Ext/OK and /VMC/Ext/T every frame"),
     )
 
     @classmethod
@@ -133,19 +173,56 @@ class OscSink(Sink):
             raise NodeError(f"config 'host': cannot resolve {cfg.host!r}: {exc.strerror}") from None
         self.address = address
         self.sock = socket.socket(family, socket.SOCK_DGRAM)
-        self.encoder = FrameEncoder(cfg.protocol, cfg.prefix, cfg.single)
+        self.encoder = FrameEncoder(cfg.protocol, cfg.prefix, cfg.single, cfg.name_case)
         self.sent = 0
+        self._t0: float | None = None
 
-    def datagrams(self, weights) -> list[bytes]:
-        """The datagrams for one frame of weights."""
+    def head_messages(self, weights, t: float) -> list[bytes]:
+        """The frame's status, pose and gaze messages (none of them ever carries a NaN)."""
+        cfg = self.config
+        face = bool(weights.face)
+        pose = weights.pose if face and cfg.head and usable_pose(weights.pose) else None
+        gaze = weights.gaze if face and cfg.eyes and usable_gaze(weights.gaze) else None
+        out: list[bytes] = []
+        if cfg.protocol == "arkit":
+            if pose is not None:
+                angles = (pose.yaw, pose.pitch, pose.roll)
+                out += [message(f"{cfg.prefix}/{n}", float(v)) for n, v in zip(ARKIT_HEAD, angles)]
+            if gaze is not None:
+                out += [message(f"{cfg.prefix}/{n}", float(v)) for n, v in zip(ARKIT_EYES, gaze.as_tuple())]
+            return out
+        if cfg.status:
+            if self._t0 is None:
+                self._t0 = t
+            tracking = face and (weights.pose is None or usable_pose(weights.pose))  # NaN pose: lost
+            out += [_VMC_OK[tracking], _VMC_TIME_HEAD + struct.pack(">f", t - self._t0)]
+        if pose is not None:
+            head = to_unity(pose.rotation)
+            if cfg.neck:
+                half = fraction(head, 0.5)
+                out += [bone("Neck", half), bone("Head", half)]
+            else:
+                out.append(bone("Head", head))
+        if gaze is not None:
+            out += [bone("LeftEye", to_unity(eye_rotation(gaze.left_yaw, gaze.left_pitch))),
+                    bone("RightEye", to_unity(eye_rotation(gaze.right_yaw, gaze.right_pitch)))]
+        return out
+
+    def datagrams(self, weights, t: float = 0.0) -> list[bytes]:
+        """The datagrams for one frame of weights captured at `t` (seconds)."""
         cfg = self.config
         messages = self.encoder.messages(weights.names, weights.values)
+        extra = self.head_messages(weights, t)
+        if extra:
+            # vmc: status and bones first, so /VMC/Ext/Blend/Apply stays the frame's last message
+            messages = extra + messages if cfg.protocol == "vmc" else messages + extra
         if not cfg.bundle:
             return messages
         return bundles(messages, cfg.max_datagram)
 
     def process(self, packets):
-        for datagram in self.datagrams(packets["weights"].value):
+        packet = packets["weights"]
+        for datagram in self.datagrams(packet.value, packet.t):
             self.sock.sendto(datagram, self.address)  # OSError (refused, unreachable) -> counted error
         self.sent += 1
 

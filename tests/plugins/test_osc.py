@@ -33,6 +33,7 @@ def frames(n=3, names=ARKIT):
 
 
 def run_sink(items, **config):
+    config.setdefault("status", False)  # the exact-message tests below look at the shapes alone
     spec = {"version": 1, "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": items, "type": "Weights"}},
         {"id": "osc", "type": "sink.osc", "inputs": {"weights": "src.out"}, "config": config}]}
