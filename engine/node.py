@@ -123,14 +123,16 @@ class Node:
         """Release resources; sinks flush here. Always called, also after errors."""
 
     # --- emitting -------------------------------------------------------------------
-    def emit(self, port: str, value: Any, seq: int, t: float, source: str | None = None) -> None:
+    def emit(self, port: str, value: Any, seq: int, t: float, source: str | None = None,
+             captured: bool = False) -> None:
         """Send a packet with explicit stamps (for nodes that make their own clock).
 
+        `captured` only when `t` is a capture time (see Packet); an own clock is not one.
         From process() it goes out with the rest of the batch; from a node's own helper
         thread (a timer, a player) it is sent at once. Stop such threads in close().
         """
         assert self._emit is not None, "emit() called before the graph started"
-        self._emit(port, Packet(value, seq, t, source or self.id))
+        self._emit(port, Packet(value, seq, t, source or self.id, captured))
 
 
 class Source(Node):
@@ -146,10 +148,15 @@ class Source(Node):
     def produce(self) -> Iterator[Packet | dict[str, Packet]]:
         raise NotImplementedError
 
-    def packet(self, value: Any, seq: int, t: float | None = None) -> Packet:
-        """A packet from this source; `t` defaults to now (monotonic)."""
-        return Packet(value, seq, time.monotonic() if t is None else t, self.id)
+    def packet(self, value: Any, seq: int, t: float | None = None, captured: bool | None = None) -> Packet:
+        """A packet from this source; `t` defaults to now (monotonic), which is a capture time.
+
+        An explicit `t` is a capture time only with `captured=True` (see Packet).
+        """
+        if t is None:
+            return Packet(value, seq, time.monotonic(), self.id, captured is not False)
+        return Packet(value, seq, t, self.id, bool(captured))
 
 
 class Sink(Node):
-    """A node without outputs; its end-to-end latency is measured from each packet's `t`."""
+    """A node without outputs; its end-to-end latency is measured from the `t` of captured packets."""

@@ -6,18 +6,21 @@ from typing import Any, NamedTuple
 
 
 class Packet(NamedTuple):
-    """A value plus `seq` (source frame number), `t` (capture time, monotonic s), `source` id.
+    """A value plus `seq` (source frame number), `t` (monotonic s), `source` id, `captured` flag.
 
-    Derived packets keep seq/t/source of the frame they came from, so latency from
-    capture to any sink is always measurable. A NamedTuple: immutable and cheap to make,
-    which matters at tens of thousands of packets per second.
+    `captured` says `t` is a capture time on this machine's clock (a camera frame, a paced
+    source); a media or animation clock (an offline video, animate.peak) leaves it False and
+    end-to-end latency skips the packet. Derived packets keep seq/t/source/captured of the frame
+    they came from. A NamedTuple: immutable and cheap to make, which matters at tens of
+    thousands of packets per second.
     """
 
     value: Any
     seq: int
     t: float
     source: str
+    captured: bool = False
 
     def derive(self, value: Any) -> "Packet":
         """A new packet carrying `value`, stamped like this one."""
-        return Packet(value, self.seq, self.t, self.source)
+        return Packet(value, self.seq, self.t, self.source, self.captured)

@@ -185,7 +185,10 @@ class _NodeRunner:
                 end = clock()
                 record(end - start)
                 if record_e2e is not None:
-                    record_e2e(end - min(p.t for p in packets.values()))
+                    # only capture times: a media or animation clock would give nonsense (-2851 ms)
+                    captured = [p.t for p in packets.values() if p.captured]
+                    if captured:
+                        record_e2e(end - min(captured))
                 if result is None:
                     continue
                 first = next(iter(packets.values()))

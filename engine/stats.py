@@ -84,18 +84,28 @@ class GraphStats:
         return json.dumps(self.to_dict(), indent=2)
 
     def table(self) -> str:
-        """A fixed-width table, one row per node, for `facegraph run --stats`."""
-        head = f"{'node':<16}{'type':<22}{'in':>8}{'out':>8}{'drop':>7}{'err':>5}" \
-               f"{'p50 ms':>9}{'p95 ms':>9}{'max ms':>9}{'e2e p50':>9}{'e2e p95':>9}"
-        rows = [head, "-" * len(head)]
+        """A table for `facegraph run --stats`, one row per node; every column is as wide as its
+        widest cell plus a gap, so long ids or large numbers never run into the next column.
+
+        e2e (end to end, sinks only) counts packets stamped with a capture time; '-' when none was.
+        """
+        head = ("node", "type", "in", "out", "drop", "err", "p50 ms", "p95 ms", "max ms", "e2e p50", "e2e p95")
+        rows = [head]
         for s in self.nodes.values():
             lat = s.processing.summary_ms() or {}
             e2e = (s.end_to_end.summary_ms() if s.end_to_end else None) or {}
-            rows.append(f"{s.node_id:<16.16}{s.type_name:<22.22}{s.packets_in:>8}{s.packets_out:>8}"
-                        f"{s.dropped:>7}{s.errors:>5}{_ms(lat.get('p50')):>9}{_ms(lat.get('p95')):>9}"
-                        f"{_ms(lat.get('max')):>9}{_ms(e2e.get('p50')):>9}{_ms(e2e.get('p95')):>9}")
-        rows.append(f"wall time {self.seconds:.3f} s")
-        return "\n".join(rows)
+            rows.append((s.node_id, s.type_name, str(s.packets_in), str(s.packets_out), str(s.dropped),
+                         str(s.errors), _ms(lat.get("p50")), _ms(lat.get("p95")), _ms(lat.get("max")),
+                         _ms(e2e.get("p50")), _ms(e2e.get("p95"))))
+        widths = [max(len(row[i]) for row in rows) for i in range(len(head))]
+
+        def line(row) -> str:
+            text = [f"{cell:<{w}}" if i < 2 else f"{cell:>{w}}" for i, (cell, w) in enumerate(zip(row, widths))]
+            return "  ".join(text).rstrip()
+
+        out = [line(head), "-" * len(line(head))] + [line(row) for row in rows[1:]]
+        out.append(f"wall time {self.seconds:.3f} s")
+        return "\n".join(out)
 
 
 def _ms(value: float | None) -> str:

@@ -144,7 +144,7 @@ class CameraSource(Source):
                     continue
             t = time.monotonic()
             frame.setflags(write=False)
-            yield self.packet(frame, seq, t)
+            yield self.packet(frame, seq, t, captured=True)
             seq += 1
 
     def close(self):

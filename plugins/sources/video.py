@@ -37,7 +37,7 @@ class VideoSource(Source):
     `seq` is the frame index in the file (it keeps counting across loops). `t` of the first
     frame is the monotonic time it was read; later frames add their presentation time in the
     file, so `t` differences are media time (with `realtime: false` they run ahead of the wall
-    clock, so end-to-end latency is only meaningful with `realtime: true`). A stream that breaks
+    clock, so end-to-end latency is measured only with `realtime: true`). A stream that breaks
     part-way stops cleanly and logs how many frames were read. Frames are read-only arrays.
     """
 
@@ -123,7 +123,7 @@ class VideoSource(Source):
                         return
                 seq = index if seq is None or index > seq else seq + 1
                 frame.setflags(write=False)  # shared by every consumer of the packet
-                yield self.packet(frame, seq, t)
+                yield self.packet(frame, seq, t, captured=cfg.realtime)  # paced: t is when it is "captured"
                 emitted += 1
                 in_pass += 1
                 last_seconds = seconds

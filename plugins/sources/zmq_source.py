@@ -92,7 +92,8 @@ class ZmqSource(Source):
                     return
                 continue
             self.received += 1
-            yield self.packet(message["value"], message["seq"], float(message["t"]))
+            # the sender's capture time on the same machine's monotonic clock (the wire has no flag)
+            yield self.packet(message["value"], message["seq"], float(message["t"]), captured=True)
 
     def close(self):
         socket = getattr(self, "socket", None)
