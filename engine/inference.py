@@ -113,7 +113,7 @@ class OpenVinoModel:
     def __init__(self, content: bytes, threads: int = 1, label: str = "model"):
         if not openvino_available():
             raise ModelLoadError(f"{label}: backend 'openvino' needs the openvino package "
-                                 f"(pip install openvino), or use backend litert")
+                                 f"(pip install facegraph[openvino]), or use backend litert")
         import openvino as ov
 
         self._tensor = ov.Tensor   # imported once, not per frame

@@ -7,7 +7,10 @@ import onnx
 import pytest
 from onnx import TensorProto, helper
 
-from facegraph.engine.inference import ModelLoadError, load_model, shape_matches
+from facegraph.engine.inference import ModelLoadError, load_model, openvino_available, shape_matches
+
+# openvino is an optional extra (facegraph[openvino]; `make test` installs it through the test extra)
+needs_openvino = pytest.mark.skipif(not openvino_available(), reason="openvino not installed: pip install facegraph[openvino]")
 
 
 def tiny_onnx(path, scale=2.0):
@@ -69,6 +72,7 @@ def test_shape_matches():
     assert not shape_matches((None, 257), (1, 257, 1))
 
 
+@needs_openvino
 def test_openvino_runs_the_landmark_model_like_litert():
     """Same .tflite on both runtimes: same shapes, same output order, numbers equal to ~1e-3 px."""
     from facegraph.plugins.face import bundle
@@ -85,6 +89,7 @@ def test_openvino_runs_the_landmark_model_like_litert():
         np.testing.assert_allclose(a, b, atol=2e-3)          # landmarks in 256-px crop units
 
 
+@needs_openvino
 def test_openvino_converts_inputs_it_must_copy_and_keeps_them_alive():
     from facegraph.plugins.face import bundle
     from tests.plugins.face_support import model_ready
@@ -99,21 +104,43 @@ def test_openvino_converts_inputs_it_must_copy_and_keeps_them_alive():
         np.testing.assert_allclose(vino.run(strided)[0], expected, atol=1e-4)
 
 
-def test_openvino_errors_are_one_line(tmp_path, monkeypatch):
-    import sys
-
+@needs_openvino
+def test_openvino_errors_are_one_line(tmp_path):
     bad = tmp_path / "bad.tflite"
     bad.write_bytes(b"garbageTFL3garbage")
     with pytest.raises(ModelLoadError, match="OpenVINO cannot read it as a TFLite model"):
         load_model(bad, backend="openvino")
+
+
+def test_openvino_asked_for_without_the_package_is_one_line(tmp_path, monkeypatch):
+    import sys
+
+    bad = tmp_path / "bad.tflite"
+    bad.write_bytes(b"garbageTFL3garbage")
     monkeypatch.setitem(sys.modules, "openvino", None)          # as on a machine without it
-    with pytest.raises(ModelLoadError, match="needs the openvino package"):
+    assert not openvino_available()
+    with pytest.raises(ModelLoadError, match=r"needs the openvino package \(pip install facegraph\[openvino\]\)"):
         load_model(bad, backend="openvino")
+
+
+def test_auto_without_openvino_loads_litert_quietly(monkeypatch, caplog):
+    import sys
+
+    from facegraph.plugins.face import bundle
+    from tests.plugins.face_support import model_ready
+
+    model_ready()
+    monkeypatch.setitem(sys.modules, "openvino", None)          # as after `pip install facegraph`
+    model = bundle.load("", bundle.LANDMARKS, 1)                # auto
+    assert type(model).__name__ == "LiteRtModel" and caplog.text == ""
+    with pytest.raises(ModelLoadError, match="needs the openvino package"):
+        bundle.load("", bundle.LANDMARKS, 1, "openvino")     # asked for by name: no fallback
 
 
 def test_auto_backend_picks_openvino_for_landmarks_only_when_installed(monkeypatch):
     from facegraph.plugins.face import bundle
 
+    monkeypatch.setattr(bundle, "openvino_available", lambda: True)
     assert bundle.backend_for(bundle.LANDMARKS) == "openvino"
     assert bundle.backend_for(bundle.BLENDSHAPES) == bundle.backend_for(bundle.DETECTOR) == "litert"
     assert bundle.backend_for(bundle.BLENDSHAPES, "openvino") == "openvino"
@@ -131,6 +158,7 @@ def test_auto_backend_falls_back_to_litert_when_openvino_fails(monkeypatch, capl
     def broken(*args, **kwargs):
         raise ModelLoadError("face_landmarks_detector.tflite: OpenVINO cannot compile it: no CPU plugin")
 
+    monkeypatch.setattr(bundle, "openvino_available", lambda: True)   # installed but broken
     monkeypatch.setattr(inference, "OpenVinoModel", broken)
     model = bundle.load("", bundle.LANDMARKS, 1)                      # auto
     assert type(model).__name__ == "LiteRtModel"

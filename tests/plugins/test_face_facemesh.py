@@ -67,12 +67,25 @@ def test_wired_detector_gives_the_same_landmarks_as_detection_on_demand():
         np.testing.assert_allclose(a.faces[0].points, b.faces[0].points, atol=0.05)
 
 
+@pytest.mark.skipif(not bundle.openvino_available(), reason="openvino not installed: pip install facegraph[openvino]")
 def test_litert_and_openvino_backends_track_the_same_landmarks():
     frames = shifted_sequence(4)
     lite, _ = run_face_graph(frames, mesh_nodes(False, backend="litert"), "mesh.landmarks")
     vino, _ = run_face_graph(frames, mesh_nodes(False, backend="openvino"), "mesh.landmarks")
     for a, b in zip(lite, vino):
         np.testing.assert_allclose(a.faces[0].points, b.faces[0].points, atol=0.1)   # pixels
+
+
+def test_auto_backend_without_openvino_tracks_like_litert(monkeypatch):
+    import sys
+
+    frames = shifted_sequence(3)
+    lite, _ = run_face_graph(frames, mesh_nodes(False, backend="litert"), "mesh.landmarks")
+    monkeypatch.setitem(sys.modules, "openvino", None)          # as after `pip install facegraph`
+    auto, _ = run_face_graph(frames, mesh_nodes(False), "mesh.landmarks")
+    assert len(auto) == len(lite) == 3
+    for a, b in zip(lite, auto):
+        np.testing.assert_array_equal(a.faces[0].points, b.faces[0].points)   # the same runtime: same numbers
 
 
 @pytest.mark.parametrize("wired", [False, True])
