@@ -42,6 +42,7 @@ BUILTIN_PLUGINS: tuple[str, ...] = (
     "facegraph.plugins.mappers.rename",
     "facegraph.plugins.mappers.linear",
     "facegraph.plugins.mappers.mlp",
+    "facegraph.plugins.mappers.vrm",
 )
 
 ENTRY_POINT_GROUP = "facegraph"

@@ -12,6 +12,8 @@ from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
 
+from .head import live_link_angles
+
 log = logging.getLogger("facegraph")
 
 # The columns after Timecode,BlendShapeCount in a Live Link Face (iOS) export; note the CSV order
@@ -27,6 +29,7 @@ LIVE_LINK_FACE_COLUMNS = (
     "CheekSquintRight NoseSneerLeft NoseSneerRight TongueOut HeadYaw HeadPitch HeadRoll LeftEyeYaw "
     "LeftEyePitch LeftEyeRoll RightEyeYaw RightEyePitch RightEyeRoll").split()
 LIVE_LINK_FACE_HEADER = "Timecode,BlendShapeCount," + ",".join(LIVE_LINK_FACE_COLUMNS)
+ANGLES_AT = LIVE_LINK_FACE_COLUMNS.index("HeadYaw")  # HeadYaw..RightEyeRoll: the last 9 columns
 
 
 def timecode(seconds: float, fps: int) -> str:
@@ -45,7 +48,9 @@ class CsvSink(Sink):
     plain: `frame` is the packet's seq, `time` seconds since the first packet, then the names
     in the order of the first packet. livelinkface: Epic's Live Link Face export layout
     (Timecode, BlendShapeCount=61, 52 ARKit shapes, 9 head/eye rotations), names matched
-    case-insensitively (eyeBlinkLeft -> EyeBlinkLeft), missing ones written as 0. An existing
+    case-insensitively (eyeBlinkLeft -> EyeBlinkLeft), missing ones written as 0; the head and
+    eye columns come from the weights' pose and gaze in radians (plugins/sinks/head.py
+    live_link_angles), 0 without a face or with a NaN pose. An existing
     file is refused unless `overwrite: true`. Rows are flushed every `flush_interval` seconds
     and on close, so a graph stopped by SIGINT keeps every processed frame. A packet with
     NaN/inf or with names other than the take's is refused (counted error).
@@ -128,7 +133,8 @@ class CsvSink(Sink):
         if self.config.format == "plain":
             line = f"{packet.seq},{seconds:.6f}," + ",".join(f"{v:.6f}" for v in values)
         else:
-            row = [0.0] * len(LIVE_LINK_FACE_COLUMNS)
+            row = [0.0] * ANGLES_AT + live_link_angles(weights.pose if weights.face else None,
+                                                       weights.gaze if weights.face else None)
             for slot, v in zip(self._slots, values):
                 if slot is not None:
                     row[slot] = v

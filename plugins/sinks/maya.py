@@ -8,6 +8,7 @@ import time
 from facegraph.engine import ConfigError, Field, Input, Schema, Sink
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
+from facegraph.plugins.sinks.head import usable_pose
 from facegraph.plugins.net.maya_port import (SENTINEL, CommandPort, MayaUnavailable, pack_commands, valid_attr,
                                              valid_node, weight_calls)
 
@@ -27,7 +28,10 @@ class MayaSink(Sink):
     error is logged with its command. Only names matching a strict identifier pattern and
     finite floats are ever sent (`aliases` maps rig names to weight aliases). When Maya is
     down: reconnect with backoff; live mode drops frames meanwhile (counted errors), offline
-    mode waits and loses nothing.
+    mode waits and loses nothing. With `head` set to a transform's name, the head pose goes to
+    its rotateX/Y/Z in degrees (Maya's default unit and xyz order: rotateX = pitch, down > 0;
+    rotateY = yaw, toward the subject's left > 0; rotateZ = roll) for a head facing +z; frames
+    without a face or with a NaN pose leave it where it is.
     """
 
     type_name = "sink.maya"
@@ -43,6 +47,7 @@ class MayaSink(Sink):
                           min=256),
         reply_timeout=Field(float, 5.0, "seconds to wait for Maya's reply before reconnecting", min=0.1),
         retry_max=Field(float, 5.0, "longest wait between reconnect attempts, seconds", min=0.05),
+        head=Field(str, "", "a transform to set (or key) the head rotation on, e.g. head_ctrl; empty = none"),
     )
 
     @classmethod
@@ -54,6 +59,9 @@ class MayaSink(Sink):
             if not isinstance(alias, str) or not valid_attr(alias):
                 raise ConfigError(f"aliases.{rig_name}", f"expected a Maya attribute name (letters, digits, _; "
                                                          f"or w[i]), found {alias!r}")
+        if config.head and not valid_node(config.head):
+            raise ConfigError("head", f"expected a Maya transform name such as head_ctrl or |rig|ns:head, "
+                                      f"found {config.head!r}")
 
     def open(self, ctx):
         super().open(ctx)
@@ -88,6 +96,10 @@ class MayaSink(Sink):
         cfg = self.config
         key_time = seq + cfg.frame_offset if cfg.keyframe else None
         calls = weight_calls(cfg.blendshape, self._attributes(weights.names), weights.values.tolist(), key_time)
+        pose = weights.pose
+        if cfg.head and weights.face and usable_pose(pose):
+            calls += weight_calls(cfg.head, ("rotateX", "rotateY", "rotateZ"), (pose.pitch, pose.yaw, pose.roll),
+                                  key_time)
         return pack_commands(calls, cfg.buffer_size)
 
     # --- connection state --------------------------------------------------------------------
