@@ -1,0 +1,26 @@
+# The documentation site: `mkdocs build --strict` (tests/test_docs.py runs it in CI; warnings are errors).
+site_name: facegraph
+docs_dir: docs
+site_dir: site
+strict: true
+nav:
+  - Home: index.md
+  - Graphs and commands: graphs.md
+  - Generic nodes: nodes.md
+  - Node reference: nodes-reference.md
+  - Face tracking: face-tracking.md
+  - Stage 1: stage1.md
+  - Filters: filters.md
+  - I/O: io.md
+  - Rigs and mappers: rigs-and-mappers.md
+  - Sample rigs: rigs.md
+  - Renderer: renderer.md
+  - Training: training.md
+  - Models: models.md
+  - Python API: api.md
+  - Plugins: plugins.md
+  - Benchmarks: benchmarks.md
+validation:
+  links:
+    not_found: warn
+    anchors: warn
