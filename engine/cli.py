@@ -40,6 +40,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--mode", choices=("live", "offline"), help="override the graph's mode")
     run.add_argument("--stats", action="store_true", help="print a stats table at exit (stderr)")
     run.add_argument("--stats-json", metavar="FILE", help="write the stats as JSON to FILE")
+    run.add_argument("--quiet", action="store_true",
+                     help="no progress line (shown for videos, images and counted sources: frames done/total, fps, ETA)")
 
     validate = sub.add_parser("validate", help="check graph files without running them")
     validate.add_argument("graphs", nargs="+", metavar="GRAPH")
@@ -56,7 +58,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _cmd_run(args) -> int:
     graph = load_graph(args.graph, args.overrides, mode=args.mode)
-    result = graph.run(handle_signals=True)
+    result = graph.run(handle_signals=True, progress=not args.quiet)
     if args.stats:
         print(result.stats.table(), file=sys.stderr)
     if args.stats_json:

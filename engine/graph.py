@@ -27,11 +27,14 @@ class Graph:
     def mode(self) -> str:
         return self.spec.mode
 
-    def run(self, handle_signals: bool = False, drain_timeout: float = 1.5):
-        """Run to completion (or until stopped); returns a RunResult with exit code and stats."""
+    def run(self, handle_signals: bool = False, drain_timeout: float = 1.5, progress: bool = False):
+        """Run to completion (or until stopped); returns a RunResult with exit code and stats.
+
+        `progress`: a progress line on stderr when every source knows its length (engine/run_progress.py).
+        """
         from .runtime import Runtime  # runtime imports graph types; keep the import one-way
 
-        return Runtime(self, drain_timeout=drain_timeout).run(handle_signals=handle_signals)
+        return Runtime(self, drain_timeout=drain_timeout).run(handle_signals=handle_signals, progress=progress)
 
 
 def load_graph(path: str | Path, overrides: list[str] | None = None,

@@ -148,6 +148,10 @@ class Source(Node):
     def produce(self) -> Iterator[Packet | dict[str, Packet]]:
         raise NotImplementedError
 
+    def total(self) -> int | None:
+        """How many packets `produce` will yield, when known after open() (the run's progress line); else None."""
+        return None
+
     def packet(self, value: Any, seq: int, t: float | None = None, captured: bool | None = None) -> Packet:
         """A packet from this source; `t` defaults to now (monotonic), which is a capture time.
 

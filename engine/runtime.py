@@ -13,6 +13,7 @@ from .errors import FacegraphError, FatalNodeError, NodeError
 from .graph import Graph, is_sink
 from .node import Node, NodeContext, Source
 from .packet import Packet
+from .run_progress import RunProgress
 from .stats import GraphStats, LatencyRecorder, NodeStats
 
 log = logging.getLogger("facegraph")
@@ -297,28 +298,36 @@ class Runtime:
                 raise StartError(f"{where}{label}: failed to open: {type(exc).__name__}: {exc}") from None
             opened.append(node)
 
-    def run(self, handle_signals: bool = False) -> RunResult:
+    def run(self, handle_signals: bool = False, progress: bool = False) -> RunResult:
         self._open_all()
         previous = self._install_signals() if handle_signals else {}
         started = time.monotonic()
+        shown = RunProgress(self.runners.values()) if progress else None
+        if shown is not None:
+            log.addFilter(shown.filter)
         try:
             for runner in self.runners.values():
                 runner.thread.start()
-            self._wait()
+            self._wait(shown.tick if shown is not None else None)
         finally:
             for signum, handler in previous.items():
                 signal.signal(signum, handler)
+            if shown is not None:
+                log.removeFilter(shown.filter)
+                shown.finish(self.exit_code)
         for runner in self.runners.values():
             runner.collect_drops()
         stats = GraphStats({nid: r.stats for nid, r in self.runners.items()}, time.monotonic() - started)
         return RunResult(self.exit_code, stats, self.fatal_message)
 
-    def _wait(self) -> None:
+    def _wait(self, tick=None) -> None:
         threads = [r.thread for r in self.runners.values()]
         aborted = False
         while any(t.is_alive() for t in threads):
             for t in threads:
                 t.join(0.05)
+            if tick is not None:
+                tick()
             if self.stop_time is None:
                 continue
             waited = time.monotonic() - self.stop_time

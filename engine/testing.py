@@ -49,6 +49,9 @@ class ListSource(Source):
     def output_types(cls, config):
         return {"out": port_type_named(config.type)}
 
+    def total(self) -> int | None:
+        return sum(not isinstance(item, Pause) for item in self.config.items)
+
     def produce(self):
         seq = 0
         period = 1.0 / self.config.fps if self.config.fps else 0.0

@@ -92,6 +92,9 @@ class ImageSource(Source):
             raise NodeError(f"config 'path': {self.config.path!r} matches no files")
         self._cache: dict[str, np.ndarray] = {}
 
+    def total(self) -> int | None:
+        return len(self.files) * self.config.repeat if self.config.repeat else None
+
     def _image(self, path: str) -> np.ndarray | None:
         if path in self._cache:
             return self._cache[path]

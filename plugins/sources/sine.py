@@ -40,6 +40,9 @@ class SineSource(Source):
         if len(set(config.names)) != len(config.names):
             raise ConfigError("names", "channel names must be unique")
 
+    def total(self) -> int | None:
+        return self.config.count or None
+
     BLOCK = 256  # frames computed per numpy call: per-frame numpy overhead would dominate
 
     def clean_block(self, first: int, count: int) -> np.ndarray:

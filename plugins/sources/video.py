@@ -70,6 +70,13 @@ class VideoSource(Source):
             raise NodeError(f"config 'path': no frame of {self.config.path} could be decoded"
                             + (f" at or after {self.config.start} s" if self.config.start else ""))
 
+    def total(self) -> int | None:
+        """Frames from `start` to `end` by the container's frame count (an estimate); None when looping."""
+        if self.config.loop or self.expected <= 0:
+            return None
+        last = min(self.expected, round(self.config.end * self.fps)) if self.config.end else self.expected
+        return max(1, last - round(self.config.start * self.fps))
+
     def _read(self) -> tuple[int, float, object] | None:
         """The next (index, seconds, frame), or None at the end or a broken stream."""
         ok, frame = self.cap.read()

@@ -1,52 +1,5 @@
-"""A progress line on stderr: one updating line on a terminal, a line every few seconds otherwise."""
+"""The progress line of training steps: engine/progress.py's Progress (shared with `facegraph run`)."""
 
-from __future__ import annotations
+from facegraph.engine.progress import Progress
 
-import sys
-import time
-
-
-class Progress:
-    """`update(done, extra)` while a step runs, `finish(extra)` at its end; silent when `enabled` is False.
-
-    On a terminal the line is rewritten in place (carriage return); in a log file (not a
-    tty) a new line is written at most every `every` seconds, so logs stay short.
-    """
-
-    def __init__(self, label: str, total: int, enabled: bool = True, stream=None, every: float = 2.0):
-        self.label, self.total = label, max(1, int(total))
-        self.stream = stream or sys.stderr
-        self.enabled = enabled
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.every = 0.2 if self.tty else every
-        self.started = time.monotonic()
-        self._last = 0.0
-
-    def _line(self, done: int, extra: str) -> str:
-        elapsed = time.monotonic() - self.started
-        rate = done / elapsed if elapsed > 0 else 0.0
-        eta = (self.total - done) / rate if rate > 0 else 0.0
-        return (f"{self.label}: {done}/{self.total} ({100 * done / self.total:.0f}%) {rate:.1f}/s "
-                f"{elapsed:.0f}s elapsed, ~{eta:.0f}s left{'; ' + extra if extra else ''}")
-
-    def update(self, done: int, extra: str = "") -> None:
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if now - self._last < self.every and done < self.total:
-            return
-        self._last = now
-        if self.tty:
-            self.stream.write("\r\033[K" + self._line(done, extra))
-        else:
-            self.stream.write(self._line(done, extra) + "\n")
-        self.stream.flush()
-
-    def finish(self, extra: str = "") -> float:
-        """End the line; returns the seconds the step took."""
-        elapsed = time.monotonic() - self.started
-        if self.enabled:
-            text = f"{self.label}: done in {elapsed:.1f}s{'; ' + extra if extra else ''}"
-            self.stream.write(("\r\033[K" if self.tty else "") + text + "\n")
-            self.stream.flush()
-        return elapsed
+__all__ = ["Progress"]
