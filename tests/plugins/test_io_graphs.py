@@ -20,11 +20,14 @@ def test_sine_to_vmc_reaches_an_osc_receiver():
         result = load_graph(GRAPHS / "sine_to_vmc.yaml", ["sine.count=3", "sine.fps=0", f"osc.port={receiver.port}"],
                             mode="offline").run()
         assert result.exit_code == 0
-        got = receiver.wait(3 * 53)
+        got = receiver.wait(3 * 55)
     finally:
         receiver.close()
-    assert [a for a, _ in got[:53]] == ["/VMC/Ext/Blend/Val"] * 52 + ["/VMC/Ext/Blend/Apply"]
-    assert [args[0] for _, args in got[:52]] == ARKIT
+    # status first (a sine source has a "face" but no pose: tracking 1, no bones), Apply last
+    assert [a for a, _ in got[:55]] == (["/VMC/Ext/OK", "/VMC/Ext/T"] + ["/VMC/Ext/Blend/Val"] * 52
+                                        + ["/VMC/Ext/Blend/Apply"])
+    assert got[0][1] == (1, 3, 0, 1)
+    assert [args[0] for _, args in got[2:54]] == ARKIT
 
 
 def test_sine_to_csv_writes_a_live_link_face_take(tmp_path):
