@@ -14,62 +14,10 @@ nodes:
   - id: expr
     type: regressor.blendshapes
     inputs: {landmarks: mesh.landmarks}
-  - id: rig                             # MediaPipe's 51 ARKit names -> Live Link Face columns (it has no tongueOut)
-    type: mapper.rename
+  - id: rig                             # MediaPipe's 51 ARKit names (it has no tongueOut); sink.csv matches
+    type: mapper.rename                 # them to Live Link Face's columns case-insensitively
     inputs: {expression: expr.expression}
-    config:
-      map:
-        eyeBlinkLeft: EyeBlinkLeft
-        eyeLookDownLeft: EyeLookDownLeft
-        eyeLookInLeft: EyeLookInLeft
-        eyeLookOutLeft: EyeLookOutLeft
-        eyeLookUpLeft: EyeLookUpLeft
-        eyeSquintLeft: EyeSquintLeft
-        eyeWideLeft: EyeWideLeft
-        eyeBlinkRight: EyeBlinkRight
-        eyeLookDownRight: EyeLookDownRight
-        eyeLookInRight: EyeLookInRight
-        eyeLookOutRight: EyeLookOutRight
-        eyeLookUpRight: EyeLookUpRight
-        eyeSquintRight: EyeSquintRight
-        eyeWideRight: EyeWideRight
-        jawForward: JawForward
-        jawLeft: JawLeft
-        jawRight: JawRight
-        jawOpen: JawOpen
-        mouthClose: MouthClose
-        mouthFunnel: MouthFunnel
-        mouthPucker: MouthPucker
-        mouthLeft: MouthLeft
-        mouthRight: MouthRight
-        mouthSmileLeft: MouthSmileLeft
-        mouthSmileRight: MouthSmileRight
-        mouthFrownLeft: MouthFrownLeft
-        mouthFrownRight: MouthFrownRight
-        mouthDimpleLeft: MouthDimpleLeft
-        mouthDimpleRight: MouthDimpleRight
-        mouthStretchLeft: MouthStretchLeft
-        mouthStretchRight: MouthStretchRight
-        mouthRollLower: MouthRollLower
-        mouthRollUpper: MouthRollUpper
-        mouthShrugLower: MouthShrugLower
-        mouthShrugUpper: MouthShrugUpper
-        mouthPressLeft: MouthPressLeft
-        mouthPressRight: MouthPressRight
-        mouthLowerDownLeft: MouthLowerDownLeft
-        mouthLowerDownRight: MouthLowerDownRight
-        mouthUpperUpLeft: MouthUpperUpLeft
-        mouthUpperUpRight: MouthUpperUpRight
-        browDownLeft: BrowDownLeft
-        browDownRight: BrowDownRight
-        browInnerUp: BrowInnerUp
-        browOuterUpLeft: BrowOuterUpLeft
-        browOuterUpRight: BrowOuterUpRight
-        cheekPuff: CheekPuff
-        cheekSquintLeft: CheekSquintLeft
-        cheekSquintRight: CheekSquintRight
-        noseSneerLeft: NoseSneerLeft
-        noseSneerRight: NoseSneerRight
+    config: {preset: arkit}
   - id: take
     type: sink.csv
     inputs: {weights: rig.weights}

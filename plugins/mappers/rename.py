@@ -7,11 +7,24 @@ from collections.abc import Mapping
 import numpy as np
 
 from facegraph.engine import Field, Schema
-from facegraph.engine.errors import ConfigError
+from facegraph.engine.errors import ConfigError, did_you_mean
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import EXPRESSION
+from facegraph.plugins.face.blendshapes import NAMES as BLENDSHAPE_NAMES
 
 from .base import FACE_FIELD, Mapper, check_regressor_field, column_index
+
+# Built-in maps: `arkit` keeps MediaPipe's 51 ARKit names as they are (all but its `_neutral`;
+# ARKit's tongueOut has no MediaPipe score), for a Perfect Sync / ARKit-named avatar.
+PRESETS: dict[str, dict[str, str]] = {"arkit": {name: name for name in BLENDSHAPE_NAMES if name != "_neutral"}}
+
+
+def _preset_map(config) -> dict:
+    """The preset's map updated by `map` (entries added or overriding, e.g. a gain on one shape)."""
+    if config.preset and config.preset not in PRESETS:
+        raise ConfigError("preset", f"unknown preset {config.preset!r}{did_you_mean(config.preset, PRESETS)} "
+                                    f"(known: {', '.join(PRESETS)})")
+    return {**PRESETS.get(config.preset, {}), **config.map}
 
 
 def _parse_map(raw: Mapping) -> tuple[tuple[str, ...], tuple[str, ...], np.ndarray]:
@@ -39,15 +52,19 @@ def _parse_map(raw: Mapping) -> tuple[tuple[str, ...], tuple[str, ...], np.ndarr
 class RenameMapper(Mapper):
     """Renames coefficients to rig shapes (e.g. ARKit names to Live Link Face or a rig's own), times a gain.
 
-    `map: {jawOpen: JawOpen, mouthSmileLeft: {to: MouthSmile_L, gain: 1.3}}`; outputs follow
-    the map's order and are clamped to [0, 1] (unless `clamp: false`). A coefficient the
+    `map: {jawOpen: JawOpen, mouthSmileLeft: {to: MouthSmile_L, gain: 1.3}}`; `preset: arkit`
+    is the identity map of the 51 ARKit names (then `map` adds or overrides entries, e.g.
+    `{mouthSmileLeft: {gain: 1.3}}`). Outputs follow the map's order and are clamped to [0, 1]
+    (unless `clamp: false`). A coefficient the
     expression lacks is a counted error for that frame. `regressor` (optional) restricts the
     input to one coefficient set.
     """
 
     type_name = "mapper.rename"
     config_schema = Schema(
-        map=Field(dict, doc="{coefficient: target name} or {coefficient: {to: name, gain: g}}"),
+        map=Field(dict, {}, "{coefficient: target name} or {coefficient: {to: name, gain: g}}; with a preset, "
+                  "entries added to or replacing the preset's"),
+        preset=Field(str, "", "a built-in map: arkit (the 51 ARKit names unchanged); '' = `map` alone"),
         face=FACE_FIELD,
         clamp=Field(bool, True, "clamp outputs to [0, 1]"),
         regressor=Field(str, "", "accept only this coefficient set (e.g. mediapipe.blendshapes52); '' = any"),
@@ -55,9 +72,10 @@ class RenameMapper(Mapper):
 
     @classmethod
     def check_config(cls, config) -> None:
-        if not config.map:
-            raise ConfigError("map", "expected at least one coefficient -> name entry")
-        _parse_map(config.map)
+        merged = _preset_map(config)
+        if not merged:
+            raise ConfigError("map", "expected at least one coefficient -> name entry, or preset: arkit")
+        _parse_map(merged)
         check_regressor_field(config.regressor)
 
     @classmethod
@@ -66,7 +84,7 @@ class RenameMapper(Mapper):
 
     def open(self, ctx):
         super().open(ctx)
-        self.sources, self.names, self.gains = _parse_map(self.config.map)
+        self.sources, self.names, self.gains = _parse_map(_preset_map(self.config))
         self._columns: dict[tuple[str, ...], np.ndarray] = {}
 
     def map_face(self, face):

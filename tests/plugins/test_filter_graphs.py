@@ -22,8 +22,10 @@ def model():
 
 
 def rig_names():
-    spec = load_spec(REPO / "graphs" / "image_to_animation.yaml")
-    return list(spec.node("rig").config["map"].values())
+    from facegraph.plugins.mappers.rename import PRESETS
+
+    assert load_spec(REPO / "graphs" / "image_to_animation.yaml").node("rig").config == {"preset": "arkit"}
+    return list(PRESETS["arkit"].values())
 
 
 def test_image_to_animation_writes_a_take_and_keys_maya(tmp_path, monkeypatch):

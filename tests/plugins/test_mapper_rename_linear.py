@@ -37,6 +37,8 @@ def test_rename_face_largest_uses_meta_scale():
     ({"map": {"c0": {"to": "a", "gain": "x"}}}, "config 'map.c0.gain': expected a finite number"),
     ({"map": {"c0": {"too": "a"}}}, "config 'map.c0': expected a target name"),
     ({"map": {"c0": "a"}, "face": "biggest"}, "config 'face': expected largest, first or a track id"),
+    ({"preset": "arkitt"}, "config 'preset': unknown preset 'arkitt'; did you mean 'arkit'? (known: arkit)"),
+    ({"preset": "arkit", "map": {"jawOpen": "mouthClose"}}, "two coefficients map to 'mouthClose'"),
 ])
 def test_rename_config_mistakes(config, message):
     spec = {"version": 1, "nodes": [
@@ -45,6 +47,23 @@ def test_rename_config_mistakes(config, message):
     with pytest.raises(GraphError, match="node 'm'") as info:
         build_graph(spec, extra_types=TESTING_TYPES)
     assert message in str(info.value)
+
+
+def test_arkit_preset_is_the_identity_of_the_51_arkit_names_and_map_overrides_it():
+    from facegraph.plugins.face.blendshapes import NAMES
+
+    arkit = NAMES[1:]                                      # MediaPipe's 52 minus _neutral
+    assert len(arkit) == 51 and "tongueOut" not in arkit
+    x = np.linspace(0.0, 1.0, 52, dtype=np.float32)
+    scores = expression(x, names=NAMES)
+    out = run_nodes(RenameMapper, {"preset": "arkit"}, [scores], input_type="Expression")[0]
+    assert out.names == arkit
+    np.testing.assert_array_equal(out.values, x[1:])
+    tuned = {"preset": "arkit", "map": {"mouthSmileLeft": {"gain": 0.5}, "jawOpen": "JawOpen"}}
+    out = run_nodes(RenameMapper, tuned, [scores], input_type="Expression")[0]
+    assert len(out.names) == 51 and out.names[arkit.index("jawOpen")] == "JawOpen"
+    smile = arkit.index("mouthSmileLeft")
+    np.testing.assert_allclose(out.values[smile], 0.5 * x[1 + smile])
 
 
 def _linear_file(tmp_path, **overrides):
