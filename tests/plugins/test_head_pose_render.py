@@ -71,3 +71,46 @@ def test_a_turned_render_reaches_vmc_and_live_link_face_with_the_right_sign(expr
     with open(take, newline="") as f:
         yaw = [float(r["HeadYaw"]) for r in csv.DictReader(f)]
     assert abs(yaw[0]) < np.radians(4) and np.radians(6) < yaw[1] < np.radians(20)
+
+
+def test_gaze_from_iris_offsets_agrees_with_the_eye_look_scores_on_a_rig_looking_sideways():
+    """facs50's gazeLeft/gazeRight shapes, read two independent ways: MediaPipe's eyeLook scores
+    and the iris centres' offsets from the rig's neutral (regressor.geometry)."""
+    model_ready()
+    from facegraph.engine.face_values import FaceLandmarks
+    from facegraph.plugins.face.blendshapes import NAMES
+    from facegraph.plugins.face.geometry_regressor import GeometryRegressor
+    from facegraph.plugins.face.pipeline import FaceLandmarker
+    from facegraph.plugins.face.regressor import FaceInput
+    from facegraph.plugins.mappers.gaze import GazeReader
+
+    rig = load_rig(FACS50)
+    renderer = Renderer.for_rig(rig, 256)
+    tracker = FaceLandmarker(threads=1, tracking=False)
+    geometry = GeometryRegressor(GeometryRegressor.config(pose=False), "image", "geo")
+
+    def read(mapping):
+        face, = tracker.process(renderer.render(rig.weights_vector(mapping)))
+        return FaceInput(None, FaceLandmarks(face.landmarks * 256, 1.0), None, (256, 256)), face.blendshapes
+
+    neutral, _ = read({})
+    geometry.use_neutral(neutral)
+    for shape, sign in (("gazeLeft", 1), ("gazeRight", -1)):
+        landmarks, scores = read({shape: 1.0})
+        by_scores = GazeReader()(FaceExpression(NAMES, scores))
+        by_iris = GazeReader()(geometry.run(landmarks))
+        for gaze in (by_scores, by_iris):
+            assert sign * gaze.left_yaw > 15 and sign * gaze.right_yaw > 15, (shape, gaze)
+        assert abs(by_scores.left_yaw - by_iris.left_yaw) < 12 and abs(by_scores.right_yaw - by_iris.right_yaw) < 12
+
+
+def test_the_face_radius_constant_is_the_canonical_faces():
+    model_ready()
+    from facegraph.plugins.face import bundle
+    from facegraph.plugins.face.alignment import STABLE_POINTS
+    from facegraph.plugins.face.geometry import parse_canonical_face
+    from facegraph.plugins.mappers.gaze import FACE_RADIUS_CM
+
+    points = np.asarray(parse_canonical_face(bundle.member("", bundle.GEOMETRY)).vertices)[list(STABLE_POINTS)]
+    centred = points - points.mean(0)
+    assert np.sqrt((centred ** 2).sum(1).mean()) == pytest.approx(FACE_RADIUS_CM, abs=0.01)
