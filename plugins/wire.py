@@ -10,7 +10,8 @@ An array anywhere in a payload is {"dtype": numpy dtype string such as "<f4" or 
 "shape": [int, ...], "data": bytes (C order)}; only bool/int/uint/float dtypes are accepted.
 Payloads by type:
 
-    Weights     {"names": [str], "values": array float32, "face": bool}
+    Weights     {"names": [str], "values": array float32, "face": bool, and when known "pose": pose
+                 (as in Expression), "gaze": [left_yaw, left_pitch, right_yaw, right_pitch]}
     Frame       array (HxWx3 uint8, BGR) or {"jpeg": bytes} (decoded back to BGR)
     Faces       {"image_size": [w, h], "faces": [{"box": array(4), "keypoints": array(6,2),
                  "score": float, "track_id": int}]}
@@ -31,7 +32,7 @@ import cv2
 import msgpack
 import numpy as np
 
-from facegraph.engine.face_values import (Expression, Face, FaceExpression, FaceLandmarks, Faces, Landmarks,
+from facegraph.engine.face_values import (Expression, Face, FaceExpression, FaceLandmarks, Faces, Gaze, Landmarks,
                                           Pose)
 from facegraph.engine.values import Weights
 
@@ -101,10 +102,22 @@ def _pose(pose: Pose | None) -> dict | None:
             "yaw": float(pose.yaw), "pitch": float(pose.pitch), "roll": float(pose.roll)}
 
 
+def _unpose(p: Mapping | None) -> Pose | None:
+    if p is None:
+        return None
+    return Pose(unpack_array(p["rotation"]), unpack_array(p["translation"]), float(p["yaw"]), float(p["pitch"]),
+                float(p["roll"]))
+
+
 def encode_payload(value: Any, jpeg_quality: int = 0) -> tuple[str, Any]:
     """(port type name, payload) for a packet value; `jpeg_quality` > 0 compresses frames."""
     if isinstance(value, Weights):
-        return "Weights", {"names": list(value.names), "values": pack_array(value.values), "face": value.face}
+        payload = {"names": list(value.names), "values": pack_array(value.values), "face": value.face}
+        if value.pose is not None:
+            payload["pose"] = _pose(value.pose)
+        if value.gaze is not None:
+            payload["gaze"] = [float(v) for v in value.gaze.as_tuple()]
+        return "Weights", payload
     if isinstance(value, np.ndarray) and value.dtype == np.uint8 and value.ndim in (2, 3):
         if jpeg_quality:
             ok, data = cv2.imencode(".jpg", value, [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
@@ -139,8 +152,10 @@ def decode_payload(type_name: str, payload: Any) -> Any:
     """The value class for `type_name` rebuilt from its payload; raises WireError."""
     try:
         if type_name == "Weights":
+            gaze = payload.get("gaze")
             return Weights(tuple(payload["names"]), unpack_array(payload["values"], "values").astype(np.float32),
-                           bool(payload.get("face", True)))
+                           bool(payload.get("face", True)), {}, _unpose(payload.get("pose")),
+                           None if gaze is None else Gaze(*(float(v) for v in gaze)))
         if type_name == "Frame":
             if isinstance(payload, Mapping) and "jpeg" in payload:
                 frame = cv2.imdecode(np.frombuffer(payload["jpeg"], np.uint8), cv2.IMREAD_COLOR)
@@ -162,10 +177,7 @@ def decode_payload(type_name: str, payload: Any) -> Any:
         if type_name == "Expression":
             faces = []
             for f in payload["faces"]:
-                p = f.get("pose")
-                pose = None if p is None else Pose(unpack_array(p["rotation"]), unpack_array(p["translation"]),
-                                                   float(p["yaw"]), float(p["pitch"]), float(p["roll"]))
-                faces.append(FaceExpression(tuple(f["names"]), unpack_array(f["values"]), pose,
+                faces.append(FaceExpression(tuple(f["names"]), unpack_array(f["values"]), _unpose(f.get("pose")),
                                             int(f["track_id"]), _ungeneric(f.get("meta") or {})))
             size = payload.get("image_size")
             return Expression(tuple(faces), str(payload.get("regressor", "")),

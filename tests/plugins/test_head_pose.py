@@ -233,3 +233,18 @@ def test_filters_smooth_repair_and_mirror_the_kept_pose():
     m = out[0].value
     assert (m.pose.yaw, m.pose.pitch, m.pose.roll) == pytest.approx((-20, 5, -10))
     assert m.gaze.as_tuple() == pytest.approx((-4, 2, -10, 1))
+
+
+def test_zmq_wire_carries_pose_and_gaze_of_weights():
+    import msgpack
+
+    from facegraph.plugins.wire import decode_message, encode_packet
+
+    data = encode_packet(w(pose(20, -5, 3), Gaze(1, 2, 3, 4)), 7, 1.5, "cam")
+    raw = msgpack.unpackb(data, raw=False)                 # msgpack's own decoder, not ours
+    assert raw["payload"]["pose"]["yaw"] == pytest.approx(20) and raw["payload"]["gaze"] == [1, 2, 3, 4]
+    back = decode_message(data)["value"]
+    assert (back.pose.yaw, back.pose.pitch, back.pose.roll) == pytest.approx((20, -5, 3))
+    np.testing.assert_allclose(back.pose.rotation, pose(20, -5, 3).rotation, atol=1e-6)
+    assert back.gaze == Gaze(1.0, 2.0, 3.0, 4.0)
+    assert "pose" not in msgpack.unpackb(encode_packet(w(), 0, 0.0, "cam"), raw=False)["payload"]
