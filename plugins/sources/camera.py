@@ -12,11 +12,11 @@ from facegraph.engine import ConfigError, Field, NodeError, Output, Schema, Sour
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import FRAME
 
-log = logging.getLogger("facegraph")
-
 from .camera_backends import BACKENDS, BackendError, Plan, devices_line, list_devices, plan
 
-__all__ = ["CameraSource", "list_devices"]
+__all__ = ["CameraSource", "list_devices"]   # list_devices: importers of the Linux-only era
+
+log = logging.getLogger("facegraph")
 
 
 def fourcc_text(code: float) -> str:
@@ -30,10 +30,9 @@ class CameraSource(Source):
 
     `device` is an index or a path. With `backend: auto` an index opens through V4L2 on Linux
     (and must exist as /dev/videoN), DirectShow on Windows, AVFoundation on macOS
-    (camera_backends.plan). The requested mode is applied as
-    FOURCC, size, fps, and the mode the device actually granted (from the first frame and
-    the driver) is logged. A missing device stops start-up with one line listing the devices
-    that exist. A device that disappears mid-run is retried with backoff (logged once) and
+    (camera_backends.plan). The requested mode is applied as FOURCC, size, fps, and the mode
+    the device actually granted (from the first frame and the driver) is logged. A missing
+    device stops start-up with one line (listing the devices on Linux). A device that disappears mid-run is retried with backoff (logged once) and
     the stream resumes when it returns; `seq` keeps counting, `t` is the capture time.
     A path or URL with `auto` or `any` lets OpenCV pick (e.g. a stream URL, or a video file).
     """
