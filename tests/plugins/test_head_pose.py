@@ -248,3 +248,12 @@ def test_zmq_wire_carries_pose_and_gaze_of_weights():
     np.testing.assert_allclose(back.pose.rotation, pose(20, -5, 3).rotation, atol=1e-6)
     assert back.gaze == Gaze(1.0, 2.0, 3.0, 4.0)
     assert "pose" not in msgpack.unpackb(encode_packet(w(), 0, 0.0, "cam"), raw=False)["payload"]
+
+
+def test_hold_eases_the_kept_pose_and_gaze_toward_forward():
+    items = [w(pose(20.0), Gaze(10, 0, 10, 0))] + [w(None, None, face=False) for _ in range(45)]
+    out, _ = run_stamped("filter.hold", {"hold_ms": 300, "ease_ms": 600, "silence_ms": 10000}, items,
+                         input_type="Weights")
+    held, last = out[5].value, out[-1].value                     # 0.17 s: held; 1.5 s: eased out
+    assert held.pose.yaw == pytest.approx(20.0) and held.gaze.left_yaw == pytest.approx(10.0)
+    assert abs(last.pose.yaw) < 1e-6 and abs(last.gaze.left_yaw) < 1e-6
