@@ -119,8 +119,10 @@ class Sanitizer:
                 total += 1
                 value = dataclasses.replace(value, gaze=None)  # no gaze beats a NaN gaze
             if np.isfinite(value.values).all() and (value.pose is None or pose_is_finite(value.pose)):
-                if value.pose is not None and learn:
-                    remember(self.good_pose, WEIGHTS_KEY, value.pose)
+                if learn:
+                    self.good[WEIGHTS_KEY] = (value.names, value.values)
+                    if value.pose is not None:
+                        remember(self.good_pose, WEIGHTS_KEY, value.pose)
                 return value, total  # the common case: no copy
         if isinstance(value, Expression) and all(
                 np.isfinite(f.values).all() and (f.pose is None or pose_is_finite(f.pose)) for f in value.faces):

@@ -257,3 +257,10 @@ def test_hold_eases_the_kept_pose_and_gaze_toward_forward():
     held, last = out[5].value, out[-1].value                     # 0.17 s: held; 1.5 s: eased out
     assert held.pose.yaw == pytest.approx(20.0) and held.gaze.left_yaw == pytest.approx(10.0)
     assert abs(last.pose.yaw) < 1e-6 and abs(last.gaze.left_yaw) < 1e-6
+
+
+def test_a_nan_weight_next_to_a_pose_takes_the_last_good_value():
+    items = [w(pose(10.0), values=(0.4,)), w(pose(12.0), values=(float("nan"),))]
+    out, result = run_stamped("filter.ema", {"alpha": 1.0}, items, input_type="Weights")
+    assert out[1].value.values.tolist() == [pytest.approx(0.4)] and out[1].value.pose.yaw == pytest.approx(12.0)
+    assert result.stats.nodes["node"].errors == 1
