@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import logging
 import math
 import os
@@ -97,7 +98,8 @@ class CsvSink(Sink):
         self._t0 = t
         self._names = weights.names
         if self.config.format == "plain":
-            self._file.write(",".join(["frame", "time", *weights.names]) + "\n")
+            # through the csv module: a shape name with a comma or a quote stays one column
+            csv.writer(self._file, lineterminator="\n").writerow(["frame", "time", *weights.names])
             return
         self._file.write(LIVE_LINK_FACE_HEADER + "\n")
         wall = datetime.now()

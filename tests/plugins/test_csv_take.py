@@ -51,6 +51,16 @@ def test_plain_take_columns_frame_time_values(tmp_path):
     assert lines[1:] == [f"{10 + i},{i / 30:.6f},{0.25 * i:.6f},{1 - 0.25 * i:.6f}" for i in range(4)]
 
 
+def test_a_name_with_a_comma_or_quote_stays_one_column(tmp_path):
+    import csv
+
+    path = tmp_path / "q.csv"
+    names = ["mouth,left", 'say "ah"', "plain"]
+    assert run_csv([weights(names, [0.1, 0.2, 0.3])], path=str(path)).exit_code == 0
+    rows = list(csv.reader(path.open(newline="")))
+    assert rows[0] == ["frame", "time", *names] and len(rows[1]) == 5
+
+
 def test_reordered_names_are_mapped_and_bad_packets_refused(tmp_path):
     path = tmp_path / "a.csv"
     items = [weights(["a", "b"], [0.1, 0.2]), weights(["b", "a"], [0.4, 0.3]),
