@@ -13,15 +13,14 @@ class Progress:
     tty) a new line is written at most every `every` seconds, so logs stay short.
     """
 
-    def __init__(self, label: str, total: int, enabled: bool = True, stream=None, every: float = 2.0,
-                 delay_first: bool = False):
+    def __init__(self, label: str, total: int, enabled: bool = True, stream=None, every: float = 2.0):
         self.label, self.total = label, max(1, int(total))
         self.stream = stream or sys.stderr
         self.enabled = enabled
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.every = 0.2 if self.tty else every
         self.started = time.monotonic()
-        self._last = self.started if delay_first else 0.0   # delay_first: no line for a step shorter than `every`
+        self._last = 0.0
         self.shown = False     # a line was written (finish(quiet_if_unshown=True) says nothing otherwise)
 
     def _line(self, done: int, extra: str) -> str:

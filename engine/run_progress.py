@@ -23,25 +23,35 @@ class RunProgress:
         self.stats = [r.stats for r in runners if isinstance(r.node, Source)]
         totals = [r.node.total() for r in runners if isinstance(r.node, Source)]
         self.active = bool(totals) and all(t is not None for t in totals)
+        # in a log this class spaces the lines (Progress's own throttle would skip one now and then)
         self.progress = Progress("frames", sum(totals) if self.active else 1, enabled=self.active,
-                                 stream=stream or sys.stderr, every=every, delay_first=True)
+                                 stream=stream or sys.stderr, every=0.0)
         self.done = -1
+        self.every = every
+        self.next_line = self.progress.started + every   # in a log: no line before `every` s, not even at 100 %
 
     def tick(self) -> None:
         if not self.active:
             return
         done = sum(s.packets_out for s in self.stats)   # read from another thread: an int, never torn
-        if done != self.done:
-            self.done = done
-            self.progress.update(min(done, self.progress.total))
+        if done == self.done:
+            return
+        if not self.progress.tty:
+            now = time.monotonic()
+            if now < self.next_line:
+                return
+            self.next_line = now + self.every
+        self.done = done
+        self.progress.update(min(done, self.progress.total))
 
     def finish(self, exit_code: int) -> None:
         if not self.active:
             return
         if exit_code == 0:
             seconds = time.monotonic() - self.progress.started
-            fps = f", {self.done / seconds:.1f} fps" if seconds > 0 else ""
-            self.progress.finish(f"{self.done} frames{fps}", quiet_if_unshown=True)
+            done = sum(s.packets_out for s in self.stats)
+            fps = f", {done / seconds:.1f} fps" if seconds > 0 else ""
+            self.progress.finish(f"{done} frames{fps}", quiet_if_unshown=True)
         else:
             self.progress.clear()
 

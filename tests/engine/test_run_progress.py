@@ -46,7 +46,17 @@ def test_a_log_gets_a_line_every_few_seconds_with_done_total_fps_and_eta():
     lines = stream.getvalue().splitlines()
     assert len(lines) == 2 and "\r" not in stream.getvalue()
     assert lines[0].startswith("frames: 40/100 (40%) ") and "/s " in lines[0] and "s left" in lines[0]
-    assert lines[1].startswith("frames: done in ") and "40 frames" in lines[1] and "fps" in lines[1]
+    assert lines[1].startswith("frames: done in ") and "; 100 frames, " in lines[1] and lines[1].endswith(" fps")
+
+
+def test_a_log_gets_nothing_for_a_run_shorter_than_the_interval_even_at_100_percent():
+    stream = io.StringIO()
+    runners = [runner(sine(3))]
+    shown = RunProgress(runners, stream=stream, every=5.0)
+    runners[0].stats.packets_out = 3
+    shown.tick()
+    shown.finish(0)
+    assert stream.getvalue() == ""
 
 
 def test_no_progress_when_a_source_has_no_length_or_the_run_failed():
