@@ -118,3 +118,16 @@ def test_version_is_the_installed_package_version(cli, capsys):
     assert stop.value.code == 0
     assert capsys.readouterr().out == f"facegraph {metadata.version('facegraph')}\n"
     assert metadata.version("facegraph")[0].isdigit()
+
+
+def test_a_closed_pipe_is_not_a_traceback():
+    """`facegraph describe X | head -1`: the reader leaves early; no BrokenPipeError, exit 0."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = Path(sys.executable).with_name("facegraph")
+    proc = subprocess.Popen([str(exe), "describe", "sink.osc"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()                       # the reader is gone before the first line is written
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0 and b"Traceback" not in err and b"BrokenPipe" not in err, err.decode()
