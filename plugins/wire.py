@@ -84,13 +84,18 @@ def _generic(value: Any) -> Any:
     raise WireError(f"cannot send a value of type {type(value).__name__}")
 
 
-def _ungeneric(value: Any) -> Any:
+MAX_DEPTH = 32   # nesting of an untyped payload or a meta map; a 1 KB message 1,000 lists deep hit RecursionError
+
+
+def _ungeneric(value: Any, depth: int = 0) -> Any:
+    if depth > MAX_DEPTH:
+        raise WireError(f"payload nested deeper than {MAX_DEPTH} levels")
     if isinstance(value, Mapping):
         if set(value) == {"dtype", "shape", "data"}:
             return unpack_array(value)
-        return {k: _ungeneric(v) for k, v in value.items()}
+        return {k: _ungeneric(v, depth + 1) for k, v in value.items()}
     if isinstance(value, list):
-        return [_ungeneric(v) for v in value]
+        return [_ungeneric(v, depth + 1) for v in value]
     return value
 
 
@@ -200,8 +205,12 @@ def encode_end(source: str) -> bytes:
     return msgpack.packb({"v": VERSION, "kind": "end", "source": source}, use_bin_type=True)
 
 
-def decode_message(data: bytes) -> dict:
-    """The message map, payload decoded into `value` for packets; raises WireError."""
+def decode_message(data: bytes, expect: str = "Any") -> dict:
+    """The message map, payload decoded into `value` for packets; raises WireError.
+
+    With `expect` (a port type name) a packet of another type is refused before its payload is
+    decoded: a receiver never spends work on, or trips over, what it would drop anyway.
+    """
     try:
         message = msgpack.unpackb(data, raw=False, strict_map_key=True)
     except Exception as exc:  # msgpack raises several unrelated types for garbage input
@@ -217,5 +226,10 @@ def decode_message(data: bytes) -> dict:
     seq, t = message.get("seq"), message.get("t")
     if not isinstance(seq, int) or not isinstance(t, (int, float)) or not isinstance(message.get("type"), str):
         raise WireError("packet without int seq, float t and str type")
-    message["value"] = decode_payload(message["type"], message.get("payload"))
+    if expect != "Any" and message["type"] != expect:
+        raise WireError(f"message of type {message['type']} on a {expect} source")
+    try:
+        message["value"] = decode_payload(message["type"], message.get("payload"))
+    except RecursionError:  # msgpack nests without limit; the typed decoders recurse over it
+        raise WireError("payload nested too deep to decode") from None
     return message

@@ -65,16 +65,12 @@ class ZmqSource(Source):
                                            f"{self.config.max_bytes}; dropped"))
             return None
         try:
-            message = decode_message(data)
+            return decode_message(data, self.config.type)
         except WireError as exc:
-            self.ctx.count_error(WireError(f"malformed message dropped: {exc}"))
-            return None
-        want = self.config.type
-        if message["kind"] == "packet" and want != "Any" and message["type"] != want:
-            self.ctx.count_error(WireError(f"message of type {message['type']} on a {want} source; dropped"),
-                                 message["seq"])
-            return None
-        return message
+            self.ctx.count_error(WireError(f"message dropped: {exc}"))
+        except Exception as exc:  # any other failure of a peer's bytes: a source never dies of a message
+            self.ctx.count_error(WireError(f"message dropped: {type(exc).__name__}: {exc}"))
+        return None
 
     def produce(self):
         poller = zmq.Poller()

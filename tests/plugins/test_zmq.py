@@ -102,6 +102,40 @@ def test_malformed_messages_raise_wire_error(data):
         decode_message(data)
 
 
+def _nested(depth: int, make):
+    """A value `depth` levels deep, built without recursion."""
+    top = inner = make()
+    for _ in range(depth - 1):
+        child = make()
+        if isinstance(inner, list):
+            inner.append(child)
+        else:
+            inner["a"] = child
+        inner = child
+    return top
+
+
+def test_a_payload_nested_a_thousand_deep_is_a_wire_error_not_a_recursion_error():
+    deep_list = msgpack.packb({"v": 1, "kind": "packet", "seq": 1, "t": 0.0, "source": "s", "type": "Any",
+                               "payload": _nested(1000, list)})
+    assert len(deep_list) < 2000
+    with pytest.raises(WireError, match="nested deeper than 32"):
+        decode_message(deep_list)
+    face = {"names": ["a"], "values": {"dtype": "<f4", "shape": [1], "data": b"\0" * 4}, "track_id": 0,
+            "meta": _nested(1000, dict)}
+    deep_meta = msgpack.packb({"v": 1, "kind": "packet", "seq": 1, "t": 0.0, "source": "s", "type": "Expression",
+                               "payload": {"faces": [face]}})
+    with pytest.raises(WireError, match="nested deeper than 32"):
+        decode_message(deep_meta)
+    # the declared type is checked first: a Weights receiver refuses it without decoding the payload
+    with pytest.raises(WireError, match="type Expression on a Weights source"):
+        decode_message(deep_meta, "Weights")
+    # 32 levels are still fine
+    ok = decode_message(msgpack.packb({"v": 1, "kind": "packet", "seq": 1, "t": 0.0, "source": "s", "type": "Any",
+                                       "payload": _nested(30, list)}))
+    assert isinstance(ok["value"], list)
+
+
 def test_source_drops_and_counts_bad_messages_and_keeps_going():
     ctx = zmq.Context.instance()
     pub = ctx.socket(zmq.XPUB)
@@ -123,6 +157,27 @@ def test_source_drops_and_counts_bad_messages_and_keeps_going():
         assert result.exit_code == 0
         assert [(p.seq, p.t, p.value.as_dict()) for p in running.packets] == [(3, 2.0, {"a": 0.5})]
         assert result.stats.nodes["rx"].errors == 3
+    finally:
+        pub.close(0)
+
+
+def test_an_untyped_source_survives_a_message_nested_a_thousand_deep():
+    ctx = zmq.Context.instance()
+    pub = ctx.socket(zmq.XPUB)
+    port = pub.bind_to_random_port("tcp://127.0.0.1")
+    try:
+        nodes = [{"id": "rx", "type": "source.zmq", "config": {"endpoint": f"tcp://127.0.0.1:{port}", "type": "Any"}}]
+        spec, bucket = collect_spec(nodes, "rx.out")
+        running = Running(spec, bucket)
+        assert pub.poll(10000) and pub.recv() == b"\x01"
+        pub.send(msgpack.packb({"v": 1, "kind": "packet", "seq": 1, "t": 0.0, "source": "s", "type": "Any",
+                                "payload": _nested(1000, list)}))           # 1 KB that used to kill the source
+        pub.send(encode_packet([1, 2], 2, 1.0, "s"))
+        pub.send(encode_end("s"))
+        running.thread.join(10)
+        assert running.result.exit_code == 0
+        assert [p.value for p in running.packets] == [[1, 2]]
+        assert running.result.stats.nodes["rx"].errors == 1
     finally:
         pub.close(0)
 
