@@ -1,0 +1,246 @@
+"""sink.ifacialmocap: facegraph plays the iFacialMocap iPhone app; VSeeFace, VMagicMirror, Warudo, VNyan read it.
+
+The protocol (www.ifacialmocap.com/for-developer): a receiver sends the text
+`iFacialMocap_sahuasouryya9218sauhuiayeta91555dy3719` by UDP to port 49983 of the "phone"; the
+phone then streams one text datagram per frame to port 49983 of the requester:
+
+    name-value|name-value|...|=head#rx,ry,rz,tx,ty,tz|rightEye#rx,ry,rz|leftEye#rx,ry,rz|
+
+with ARKit's 52 names (the sided ones with `_L`/`_R`: eyeBlink_L, mouthSmile_R; jawLeft and
+mouthLeft are directions and keep their name), values integers 0-100, angles in degrees. A
+request ending in `|sendDataVersion=v2` asks for `name&value` instead of `name-value`.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import logging
+import socket
+
+import numpy as np
+
+from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
+from facegraph.engine.hookspecs import hookimpl
+from facegraph.engine.ports import WEIGHTS
+
+from .head import usable_gaze, usable_pose
+from .livelink import SHAPES, UDP_NAMES
+
+log = logging.getLogger("facegraph")
+
+REQUEST = "iFacialMocap_sahuasouryya9218sauhuiayeta91555dy3719"
+REQUEST_V2 = REQUEST + "|sendDataVersion=v2"
+REQUEST_TCP = "iFacialMocap_UDPTCP_sahuasouryya9218sauhuiayeta91555dy3719"
+PORT = 49983
+MAX_CLIENTS = 8
+_DIRECTIONS = {"jawLeft", "jawRight", "mouthLeft", "mouthRight"}
+
+
+def wire_name(arkit: str) -> str:
+    """eyeBlinkLeft -> eyeBlink_L, mouthSmileRight -> mouthSmile_R; jawLeft, mouthRight unchanged."""
+    if arkit not in _DIRECTIONS:
+        if arkit.endswith("Left"):
+            return arkit[:-4] + "_L"
+        if arkit.endswith("Right"):
+            return arkit[:-5] + "_R"
+    return arkit
+
+
+ARKIT_NAMES = tuple(n[:1].lower() + n[1:] for n in UDP_NAMES[:SHAPES])   # eyeBlinkLeft ... tongueOut
+WIRE_NAMES = tuple(wire_name(n) for n in ARKIT_NAMES)
+
+
+def parse_request(data: bytes) -> str | None:
+    """The value separator a request asks for ('-' or '&'), 'tcp' for the TCP variant, None if malformed."""
+    try:
+        text = data.decode("utf-8").strip().strip("\x00")
+    except UnicodeDecodeError:
+        return None
+    if text == REQUEST:
+        return "-"
+    if text == REQUEST_V2:
+        return "&"
+    if text.startswith(REQUEST_TCP):
+        return "tcp"
+    return None
+
+
+def _num(value: float) -> str:
+    return f"{value:.6f}".rstrip("0").rstrip(".") if value else "0"
+
+
+class IFacialMocapEncoder:
+    """Text datagrams from weights: names looked up once per names tuple, values as 0-100 ints."""
+
+    def __init__(self, head: bool = True, eyes: bool = True):
+        self.head, self.eyes = head, eyes
+        self._names: tuple[str, ...] | None = None
+        self._slots = np.zeros(0, np.int64)
+        self._keep = np.zeros(0, bool)
+        self.unmapped: list[str] = []
+
+    def _map(self, names: tuple[str, ...]) -> None:
+        by_lower = {n.lower(): i for i, n in enumerate(ARKIT_NAMES)}
+        slots = [by_lower.get(n.lower(), -1) for n in names]
+        self._slots = np.array([s for s in slots if s >= 0], np.int64)
+        self._keep = np.array([s >= 0 for s in slots], bool)
+        self.unmapped = [n for n, s in zip(names, slots) if s < 0]
+        self._names = names
+
+    def text(self, weights, separator: str = "-") -> str | None:
+        """The frame's text, or None for "no face" (no face, or a NaN value, pose or gaze)."""
+        if not weights.face:
+            return None
+        if weights.names != self._names:
+            self._map(tuple(weights.names))
+        values = np.zeros(SHAPES, np.float64)
+        values[self._slots] = weights.values[self._keep]
+        if not np.isfinite(values).all():
+            return None
+        pose, gaze = weights.pose, weights.gaze
+        if (pose is not None and not usable_pose(pose)) or (gaze is not None and not usable_gaze(gaze)):
+            return None
+        ints = np.rint(np.clip(values, 0.0, 1.0) * 100).astype(int).tolist()
+        parts = [f"{n}{separator}{v}" for n, v in zip(WIRE_NAMES, ints)]
+        # The =head#, rightEye# and leftEye# fields are always there (receivers split at the one '='):
+        # zeros when the angles are turned off or not known.
+        if self.head and pose is not None:
+            t = [float(v) / 100.0 for v in pose.translation]   # cm -> m, camera axes
+            head = [pose.pitch, pose.yaw, pose.roll, *t]
+        else:
+            head = [0.0] * 6
+        g = gaze if self.eyes else None
+        right = (g.right_pitch, g.right_yaw, 0.0) if g is not None else (0.0, 0.0, 0.0)
+        left = (g.left_pitch, g.left_yaw, 0.0) if g is not None else (0.0, 0.0, 0.0)
+        parts.append("=head#" + ",".join(_num(v) for v in head))
+        parts.append("rightEye#" + ",".join(_num(v) for v in right))
+        parts.append("leftEye#" + ",".join(_num(v) for v in left))
+        return "|".join(parts) + "|"
+
+
+class IFacialMocapSink(Sink):
+    """Answers iFacialMocap requests on UDP `port` (49983) and streams the frames to each requester.
+
+    Receivers (VSeeFace, VMagicMirror, Warudo, VNyan, vpuppr) are told the "iPhone's" IP address:
+    facegraph's machine. Each request (the app's text) makes the sender stream to the requester's
+    address at `reply_port` (49983, the app's; 0 = the request's source port); a new request from
+    the same address (a restarted receiver) replaces the old one, at most 8 receivers. Values
+    are the ARKit names matched case-insensitively, as 0-100 integers (missing ones 0); the head
+    and eye angles in degrees from the pose and gaze. No face, or a NaN: nothing is sent (what
+    the app does when it loses the face). At most `rate` frames/s (0 = every frame). Non-blocking:
+    a full buffer drops the frame (counted); a malformed request is logged once and ignored.
+    """
+
+    type_name = "sink.ifacialmocap"
+    inputs = {"weights": Input(WEIGHTS, "the weights to send (ARKit names)")}
+    config_schema = Schema(
+        port=Field(int, PORT, "UDP port to listen on for receivers' requests (the app's 49983)", min=1, max=65535),
+        bind=Field(str, "127.0.0.1", "address to listen on; 0.0.0.0 for receivers on other machines"),
+        reply_port=Field(int, PORT, "port of the requester to stream to (the app's 49983); 0 = the request's "
+                                    "source port", min=0, max=65535),
+        rate=Field(float, 60.0, "most frames per second sent (the app sends 60); 0 = every frame", min=0),
+        head=Field(bool, True, "=head# from the pose (pitch, yaw, roll in degrees, position in m); false = zeros"),
+        eyes=Field(bool, True, "rightEye#/leftEye# from the gaze (pitch, yaw, 0 in degrees); false = zeros"),
+    )
+
+    @classmethod
+    def check_config(cls, config) -> None:
+        try:
+            ipaddress.ip_address(config.bind)
+        except ValueError:
+            raise ConfigError("bind", f"expected an IP address such as 127.0.0.1 or 0.0.0.0, "
+                                      f"found {config.bind!r}") from None
+
+    def open(self, ctx):
+        super().open(ctx)
+        cfg = self.config
+        family = socket.AF_INET6 if ":" in cfg.bind else socket.AF_INET
+        self.sock = socket.socket(family, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind((cfg.bind, cfg.port))
+        except OSError as exc:
+            self.sock.close()
+            raise NodeError(f"config 'port': cannot listen on {cfg.bind}:{cfg.port}: {exc.strerror}") from None
+        self.sock.setblocking(False)
+        self.address = self.sock.getsockname()
+        if not ipaddress.ip_address(cfg.bind).is_loopback:
+            log.warning("sink '%s': listening on %s:%d: any machine that can reach it may request the face "
+                        "stream", self.id, cfg.bind, self.address[1])
+        self.encoder = IFacialMocapEncoder(cfg.head, cfg.eyes)
+        self.clients: dict[str, tuple[tuple, str]] = {}   # host -> (address, separator)
+        self.sent = self.dropped = self.skipped = self.ignored = 0
+        self._logged_bad = self._logged_tcp = False
+        self._warned: set[tuple[str, ...]] = set()
+        self._last_t: float | None = None
+
+    def poll_requests(self) -> None:
+        """Read every pending request datagram without blocking."""
+        for _ in range(64):
+            try:
+                data, peer = self.sock.recvfrom(2048)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:   # e.g. ICMP port unreachable reported on Windows; nothing to read
+                return
+            kind = parse_request(data)
+            if kind in ("-", "&"):
+                host = peer[0]
+                target = (host, self.config.reply_port or peer[1], *peer[2:])
+                if host not in self.clients:
+                    if len(self.clients) >= MAX_CLIENTS:
+                        self.clients.pop(next(iter(self.clients)))
+                    log.info("sink '%s': streaming to %s:%d (%s)", self.id, host, target[1],
+                             "v2 name&value" if kind == "&" else "name-value")
+                self.clients[host] = (target, kind)
+                continue
+            self.ignored += 1
+            if kind == "tcp":
+                if not self._logged_tcp:
+                    self._logged_tcp = True
+                    log.warning("sink '%s': %s asked for the TCP stream; facegraph streams UDP only (choose UDP "
+                                "in the receiver); ignored", self.id, peer[0])
+            elif not self._logged_bad:
+                self._logged_bad = True
+                log.warning("sink '%s': ignoring a malformed request from %s:%d (%r); expected %r "
+                            "(further ones are ignored silently)", self.id, peer[0], peer[1], data[:60], REQUEST)
+
+    def process(self, packets):
+        self.poll_requests()
+        packet = packets["weights"]
+        if not self.clients:
+            return
+        rate = self.config.rate
+        if rate and self._last_t is not None and packet.t - self._last_t < 0.9 / rate:
+            self.skipped += 1
+            return
+        weights = packet.value
+        texts: dict[str, bytes] = {}
+        for target, separator in list(self.clients.values()):
+            if separator not in texts:
+                text = self.encoder.text(weights, separator)
+                if text is None:
+                    return
+                texts[separator] = text.encode("ascii")
+            try:
+                self.sock.sendto(texts[separator], target)
+            except OSError as exc:   # BlockingIOError: buffer full; unreachable: drop, keep going
+                self.dropped += 1
+                self.ctx.count_error(exc, packet.seq)
+        self._last_t = packet.t
+        self.sent += 1
+        if self.encoder.unmapped and weights.names not in self._warned:
+            self._warned.add(weights.names)
+            log.warning("sink '%s': %d names are not ARKit blendshapes and are left out: %s", self.id,
+                        len(self.encoder.unmapped), ", ".join(self.encoder.unmapped[:10]))
+
+    def close(self):
+        sock = getattr(self, "sock", None)
+        if sock is not None:
+            sock.close()
+            log.info("sink '%s': sent %d frames to %d receivers (%d dropped, %d over the rate, %d bad requests)",
+                     self.id, self.sent, len(self.clients), self.dropped, self.skipped, self.ignored)
+
+
+@hookimpl
+def facegraph_node_types():
+    return [IFacialMocapSink]
