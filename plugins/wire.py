@@ -35,6 +35,7 @@ import numpy as np
 from facegraph.engine.face_values import (Expression, Face, FaceExpression, FaceLandmarks, Faces, Gaze, Landmarks,
                                           Pose)
 from facegraph.engine.values import Weights
+from facegraph.plugins.image_size import MAX_PIXELS, check_declared_size
 
 VERSION = 1
 _DTYPE_KINDS = frozenset("biuf")
@@ -163,6 +164,7 @@ def decode_payload(type_name: str, payload: Any) -> Any:
                            None if gaze is None else Gaze(*(float(v) for v in gaze)))
         if type_name == "Frame":
             if isinstance(payload, Mapping) and "jpeg" in payload:
+                check_declared_size(payload["jpeg"], MAX_PIXELS, "JPEG frame")   # before decoding: bombs
                 frame = cv2.imdecode(np.frombuffer(payload["jpeg"], np.uint8), cv2.IMREAD_COLOR)
                 if frame is None:
                     raise WireError("JPEG frame does not decode")

@@ -14,6 +14,7 @@ import numpy as np
 from facegraph.engine import ConfigError, Field, NodeError, Output, Schema, Source
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import FRAME
+from facegraph.plugins.image_size import MAX_PIXELS, check_declared_size
 
 log = logging.getLogger("facegraph")
 
@@ -43,14 +44,18 @@ def resolve_images(pattern: str) -> list[str]:
     return sorted(files, key=_natural_key)
 
 
-def read_image(path: str) -> np.ndarray | None:
-    """HxWx3 uint8 BGR, or None when the file cannot be read or decoded."""
+def read_image(path: str, max_pixels: int = MAX_PIXELS) -> np.ndarray | None:
+    """HxWx3 uint8 BGR, or None when the file cannot be read or decoded.
+
+    ValueError when its header declares more than `max_pixels` (checked before decoding).
+    """
     try:
         data = np.fromfile(path, np.uint8)  # imdecode: works for any path encoding
     except OSError:
         return None
     if data.size == 0:
         return None
+    check_declared_size(data[:1 << 16].tobytes(), max_pixels, path)
     image = cv2.imdecode(data, cv2.IMREAD_COLOR)
     if image is None:
         return None
@@ -75,6 +80,8 @@ class ImageSource(Source):
         path=Field(str, doc="an image file, a folder of images, or a glob such as shots/*.png"),
         fps=Field(float, 0.0, "frames per second; 0 = as fast as downstream accepts", min=0),
         repeat=Field(int, 1, "times to emit the whole list; 0 = forever", min=0),
+        max_pixels=Field(int, MAX_PIXELS, "an image whose header declares more pixels is skipped and counted, "
+                                          "before decoding (decompression bombs)", min=1),
     )
 
     @classmethod
@@ -91,6 +98,7 @@ class ImageSource(Source):
         if not self.files:  # the files went away between validation and start
             raise NodeError(f"config 'path': {self.config.path!r} matches no files")
         self._cache: dict[str, np.ndarray] = {}
+        self._too_large: set[str] = set()
 
     def total(self) -> int | None:
         return len(self.files) * self.config.repeat if self.config.repeat else None
@@ -98,7 +106,12 @@ class ImageSource(Source):
     def _image(self, path: str) -> np.ndarray | None:
         if path in self._cache:
             return self._cache[path]
-        image = read_image(path)
+        try:
+            image = read_image(path, self.config.max_pixels)
+        except ValueError as exc:   # a decompression bomb: counted, skipped, nothing decoded
+            self._too_large.add(path)
+            self.ctx.count_error(exc, None)
+            return None
         if image is not None and len(self.files) == 1:
             self._cache[path] = image  # a still repeated forever is decoded once
         return image
@@ -114,7 +127,8 @@ class ImageSource(Source):
             for path in self.files:
                 image = self._image(path)
                 if image is None:
-                    self.ctx.count_error(ValueError(f"cannot decode image {path}"), seq)
+                    if path not in self._too_large:
+                        self.ctx.count_error(ValueError(f"cannot decode image {path}"), seq)
                     continue
                 if period:
                     delay = start + seq * period - time.monotonic()
