@@ -10,6 +10,7 @@ from typing import Any
 import yaml
 
 from .errors import GraphError, GraphErrors, did_you_mean
+from .files import MB, read_text_limited
 
 MODES = ("live", "offline")
 POLICIES = ("latest", "block")
@@ -54,7 +55,7 @@ def load_spec(path: str | Path) -> GraphSpec:
     path = Path(path)
     name = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_text_limited(path, 4 * MB, "graph file")
     except FileNotFoundError:
         raise GraphError("no such graph file", file=name) from None
     except (OSError, UnicodeDecodeError) as exc:

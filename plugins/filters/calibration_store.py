@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from facegraph.engine.files import MB, read_text_limited
 from facegraph.engine.user_dirs import platform_dir
 
 FORMAT = "facegraph.calibration"
@@ -88,7 +89,7 @@ def load(folder: Path, name: str) -> Calibration:
     """Read `<folder>/<name>.json`; raises CalibrationFileError with a one-line reason."""
     path = calibration_path(folder, name)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(read_text_limited(path, 16 * MB, "calibration file"))
     except FileNotFoundError:
         raise CalibrationFileError(f"no saved calibration '{name}' ({path})") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:

@@ -16,6 +16,7 @@ Linear files (.json or .npz, no pickle): `inputs` (names), `outputs` (names), `m
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from collections.abc import Callable
@@ -25,8 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from facegraph.engine.errors import FacegraphError
+from facegraph.engine.files import MB, read_limited, read_text_limited
 
 NUMPY_OPS = {"Gemm", "MatMul", "Add", "Relu", "LeakyRelu", "Clip", "Sigmoid"}
+
+
+MAX_MAPPER_BYTES = 256 * MB   # a mapper is kilobytes to a few MB; a device or FIFO path never ends
 
 
 class MapperFileError(FacegraphError):
@@ -131,9 +136,11 @@ def load_onnx_mapper(path: str | Path, backend: str = "auto") -> MapperFile:
 
     path = str(path)
     try:
-        model = onnx.load(path)
+        model = onnx.load_from_string(read_limited(path, MAX_MAPPER_BYTES, "mapper file"))
     except FileNotFoundError:
         raise MapperFileError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise MapperFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except Exception as exc:  # onnx raises DecodeError and friends for a corrupt file
         raise MapperFileError(f"{path}: not a readable ONNX model ({type(exc).__name__})") from None
     meta = {p.key: p.value for p in model.metadata_props}
@@ -188,13 +195,13 @@ def load_linear(path: str | Path, clamp: bool = True) -> MapperFile:
     path = str(path)
     try:
         if path.endswith(".npz"):
-            with np.load(path, allow_pickle=False) as data:
+            with np.load(io.BytesIO(read_limited(path, MAX_MAPPER_BYTES, "mapper file")), allow_pickle=False) as data:
                 raw = {k: data[k] for k in data.files}
             raw = {k: (v.tolist() if k in ("inputs", "outputs") else v) for k, v in raw.items()}
             if "regressor" in raw:
                 raw["regressor"] = str(raw["regressor"])
         else:
-            raw = json.loads(Path(path).read_text(encoding="utf-8"))
+            raw = json.loads(read_text_limited(path, MAX_MAPPER_BYTES, "mapper file"))
     except FileNotFoundError:
         raise MapperFileError(f"{path}: no such file") from None
     except (OSError, ValueError) as exc:

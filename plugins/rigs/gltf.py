@@ -22,7 +22,11 @@ from typing import Any
 
 import numpy as np
 
+from facegraph.engine.files import MB, read_limited
+
 from .rig import RigError, degenerate_triangles
+
+MAX_GEOMETRY_BYTES = 1024 * MB   # far above any face rig's glTF or buffer, far below a device's endless stream
 
 _COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 _COUNTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
@@ -62,7 +66,7 @@ class _Reader:
 
     def _read(self, path: Path) -> bytes:
         try:
-            return path.read_bytes()
+            return read_limited(path, MAX_GEOMETRY_BYTES, "glTF file")
         except OSError as exc:
             raise RigError(f"{path}: cannot read: {exc.strerror or exc}") from None
 
@@ -110,7 +114,7 @@ class _Reader:
                 if Path(uri).is_absolute() or ".." in Path(uri).parts:
                     self.fail(f"buffers[{index}]: uri {uri!r} points outside the rig folder")
                 try:
-                    data = (self.path.parent / uri).read_bytes()
+                    data = read_limited(self.path.parent / uri, MAX_GEOMETRY_BYTES, "glTF buffer")
                 except OSError as exc:
                     self.fail(f"buffers[{index}]: cannot read {uri}: {exc.strerror or exc}")
             if len(data) < buf.get("byteLength", 0):

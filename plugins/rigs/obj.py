@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from facegraph.engine.files import MB, read_text_limited
+
 from .rig import RigError, degenerate_triangles
 
 
@@ -24,7 +26,7 @@ def read_obj(path: str | Path, check_faces: bool = True) -> tuple[np.ndarray, np
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8", errors="strict")
+        text = read_text_limited(path, 1024 * MB, "OBJ file")
     except OSError as exc:
         raise RigError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except UnicodeDecodeError:

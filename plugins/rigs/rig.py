@@ -29,6 +29,7 @@ import numpy as np
 import yaml
 
 from facegraph.engine.errors import FacegraphError, did_you_mean
+from facegraph.engine.files import MB, read_text_limited
 from facegraph.plugins.net.maya_port import valid_attr, valid_node
 
 SIDES = ("L", "R", "C")
@@ -201,7 +202,7 @@ def load_rig(path: str | Path) -> Rig:
     """Read and check a rig YAML file (not its geometry)."""
     path = Path(path)
     try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+        raw = yaml.safe_load(read_text_limited(path, 16 * MB, "rig file"))
     except OSError as exc:
         raise RigError(f"{path}: cannot read rig file: {exc.strerror or exc}") from None
     except yaml.YAMLError as exc:

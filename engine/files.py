@@ -1,0 +1,43 @@
+"""Reading a file whose path came from outside: regular files only, and never more than a limit.
+
+    data = read_limited(path, 16 * MB, "rig file")      # bytes; FileLimitError (an OSError) otherwise
+
+A graph, rig, mapper or calibration path may name /dev/zero (never ends: a mapper `load` of it
+reached 2.9 GB), a FIFO (blocks forever) or a folder; the file's type and size are checked
+before a byte is read, and the read stops one byte past the limit (a file may grow meanwhile).
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+MB = 1024 * 1024
+
+
+class FileLimitError(OSError):
+    """Not a regular file, or over the size limit; the message names the limit (callers name the path)."""
+
+    def __str__(self) -> str:
+        return self.args[0] if self.args else ""
+
+
+def read_limited(path: str | Path, max_bytes: int, what: str = "file") -> bytes:
+    """The bytes of a regular file of at most `max_bytes`; FileNotFoundError and other OSErrors pass through."""
+    info = os.stat(path)
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file (a device, FIFO or socket)"
+        raise FileLimitError(f"{kind}; expected a {what}")
+    if info.st_size > max_bytes:
+        raise FileLimitError(f"{info.st_size:,} bytes, over the {max_bytes:,}-byte limit for a {what}")
+    with open(path, "rb") as file:
+        data = file.read(max_bytes + 1)
+    if len(data) > max_bytes:
+        raise FileLimitError(f"grew past the {max_bytes:,}-byte limit for a {what} while being read")
+    return data
+
+
+def read_text_limited(path: str | Path, max_bytes: int, what: str = "file") -> str:
+    """`read_limited` decoded as UTF-8 (UnicodeDecodeError for other bytes)."""
+    return read_limited(path, max_bytes, what).decode("utf-8")
