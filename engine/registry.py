@@ -26,6 +26,7 @@ BUILTIN_PLUGINS: tuple[str, ...] = (
     "facegraph.plugins.sinks.osc",
     "facegraph.plugins.sinks.csv_take",
     "facegraph.plugins.sinks.maya",
+    "facegraph.plugins.sinks.vtubestudio",
     "facegraph.plugins.sinks.livelink",
     "facegraph.plugins.sinks.ifacialmocap",
     "facegraph.plugins.face.detector_node",
