@@ -169,7 +169,7 @@ class IFacialMocapSink(Sink):
         self.encoder = IFacialMocapEncoder(cfg.head, cfg.eyes)
         self.clients: dict[str, tuple[tuple, str]] = {}   # host -> (address, separator)
         self.sent = self.dropped = self.skipped = self.ignored = 0
-        self._logged_bad = self._logged_tcp = False
+        self._logged_bad = self._logged_tcp = self._logged_self = False
         self._warned: set[tuple[str, ...]] = set()
         self._last_t: float | None = None
 
@@ -186,6 +186,16 @@ class IFacialMocapSink(Sink):
             if kind in ("-", "&"):
                 host = peer[0]
                 target = (host, self.config.reply_port or peer[1], *peer[2:])
+                if target[:2] == self.address[:2]:
+                    # our own listening address: the stream would come back to us as requests
+                    if not self._logged_self:
+                        self._logged_self = True
+                        log.warning("sink '%s': a receiver on this machine asked for the stream at %s:%d, "
+                                    "where facegraph itself listens; two programs cannot both use port %d here "
+                                    "(set reply_port, or run the receiver on another machine); ignored",
+                                    self.id, host, target[1], target[1])
+                    self.ignored += 1
+                    continue
                 if host not in self.clients:
                     if len(self.clients) >= MAX_CLIENTS:
                         self.clients.pop(next(iter(self.clients)))

@@ -299,3 +299,26 @@ def test_port_in_use_is_one_line():
         with pytest.raises(StartError, match="cannot listen on 127.0.0.1") as err:
             build_graph(spec, extra_types=TESTING_TYPES).run()
     assert "\n" not in str(err.value)
+
+
+def test_a_request_for_our_own_address_is_refused_with_a_warning(caplog):
+    phone = free_port()
+    asker = FakeReceiver(phone)
+    spec, bucket = collect_spec([{"id": "src", "type": "testing.list",
+                                  "config": {"items": [w()] * 600, "type": "Weights", "fps": 60}}], "src.out",
+                                mode="live")
+    spec["nodes"].append({"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "src.out"},
+                          "config": {"port": phone, "reply_port": phone}})   # 127.0.0.1:phone is the sink itself
+    with caplog.at_level(logging.WARNING, logger="facegraph"):
+        running = Running(spec, bucket)
+        try:
+            running.wait_for(lambda: len(running.packets) >= 3)
+            asker.request()
+            running.wait_for(lambda: any("where facegraph itself listens" in r.getMessage() for r in caplog.records),
+                             timeout=5)
+            time.sleep(0.2)
+        finally:
+            result = running.stop()
+            asker.close()
+    assert result.stats.nodes["imc"].errors == 0
+    assert not any("malformed" in r.getMessage() for r in caplog.records)   # it never streamed to itself
