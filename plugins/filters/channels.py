@@ -170,6 +170,9 @@ class ChannelFilter(Node):
         raise NotImplementedError
 
 
+RESET_GAP = 2.0   # seconds: a larger jump in packet time restarts the smoothers
+
+
 class SmoothingFilter(ChannelFilter):
     """A ChannelFilter with one smoother for the channels and one for the pose, per track.
 
@@ -180,9 +183,40 @@ class SmoothingFilter(ChannelFilter):
     def open(self, ctx) -> None:
         super().open(ctx)
         self.filters: dict = {}
+        self._last_t: float | None = None
 
     def make_smoothers(self) -> tuple[Callable, Callable]:
         raise NotImplementedError
+
+    def process(self, packets: dict[str, Packet]) -> Any:
+        """Check the packet's time first: the smoothers integrate over it (see `check_time`)."""
+        if self.check_time(packets["in"]):
+            return super().process(packets)
+        return None
+
+    def check_time(self, packet: Packet) -> bool:
+        """False (and a counted error) for a packet to drop: a non-finite time, or one slightly before the last.
+
+        A NaN once made every later output NaN; t = 1e12 froze the output for good. A jump of more
+        than RESET_GAP s either way (a pause, a new take, a glitch and back) starts the smoothers
+        afresh; a jump back is also counted, its packet kept.
+        """
+        t = packet.t
+        if not np.isfinite(t):
+            self.ctx.count_error(ValueError(f"packet time t={t!r} is not finite; packet dropped"), packet.seq)
+            return False
+        last = self._last_t
+        if last is not None and abs(t - last) > RESET_GAP:
+            self.filters.clear()
+            if t < last:
+                self.ctx.count_error(ValueError(f"packet time went back {last - t:.3f} s; smoothing restarted"),
+                                     packet.seq)
+        elif last is not None and t < last:
+            self.ctx.count_error(ValueError(f"packet time t={t:.6f} is before the last ({last:.6f}); "
+                                            "packet dropped"), packet.seq)
+            return False
+        self._last_t = t
+        return True
 
     def filter_track(self, key, names, values, pose, t):
         state = self.filters.get(key)
@@ -195,5 +229,5 @@ class SmoothingFilter(ChannelFilter):
         return values, pose
 
 
-__all__ = ["ChannelFilter", "SmoothingFilter", "MAX_TRACKS", "Sanitizer", "WEIGHTS_OR_EXPRESSION", "check_value", "has_face",
+__all__ = ["ChannelFilter", "SmoothingFilter", "MAX_TRACKS", "RESET_GAP", "Sanitizer", "WEIGHTS_OR_EXPRESSION", "check_value", "has_face",
            "map_tracks", "remember", "track_keys"]

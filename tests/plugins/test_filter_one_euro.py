@@ -148,3 +148,23 @@ def test_states_of_long_gone_track_ids_are_dropped():
         node.process({"in": Packet(v, i, i / 30, "s")})
     assert len(node.filters) == MAX_TRACKS and len(node.sanitizer.good) == MAX_TRACKS
     assert 0 in node.filters                                          # the face seen last is kept
+
+
+@pytest.mark.parametrize("kind", ["filter.one_euro", "filter.ema"])
+def test_a_nan_or_glitched_time_is_counted_and_never_poisons_the_output(kind):
+    config = {"beta": 0.0} if kind == "filter.one_euro" else {"tau": 0.1}
+    values = [weights({"a": v}) for v in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.0)]
+    #        fine  NaN time   fine  1e12 glitch  back to normal  backwards a little  fine
+    times = [0.0, math.nan, 0.1, 1e12, 0.2, 0.15, 0.3]
+    out, result = run_stamped(kind, config, values, times)
+    assert result.exit_code == 0
+    assert [p.seq for p in out] == [0, 2, 3, 4, 6]                 # the NaN and the slightly-back packets dropped
+    assert all(np.isfinite(p.value.values).all() for p in out)
+    assert result.stats.nodes["node"].errors == 3                   # NaN, the jump back from 1e12, 0.15 < 0.2
+    assert out[-1].value.values[0] > 0.6                            # still following the input, not frozen
+
+
+def test_a_long_pause_restarts_the_smoothing():
+    values = [weights({"a": 0.0}), weights({"a": 0.0}), weights({"a": 1.0})]
+    out, result = run_stamped("filter.one_euro", {"beta": 0.0, "min_cutoff": 0.01}, values, [0.0, 0.033, 10.0])
+    assert out[-1].value.values[0] == 1.0 and result.stats.nodes["node"].errors == 0
