@@ -9,6 +9,10 @@
 - maya: lock-step commands/s (52 setAttr calls each) to the fake command port; reference: a bare
   socket sending the same command text and reading the reply. The fake evaluates in Python, as
   Maya does, but Maya's main-thread scheduling is not modelled: real Maya is slower.
+- livelink / ifacialmocap: frames/s sink.livelink and sink.ifacialmocap encode and send (52 ARKit
+  shapes with a pose and gaze, to a loopback socket; ifacialmocap after a real request), and the whole
+  graph source.sine -> sink; reference: a bare struct.pack of the same Live Link layout + sendto, and
+  a plain f-string join of the same iFacialMocap text + sendto.
 - video: decode frames/s of a 640x480 MJPG file through source.video (graph into sink.null)
   versus a plain cv2.VideoCapture read loop.
 """
@@ -18,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import socket
+import struct
 import sys
 import tempfile
 import threading
@@ -90,6 +95,96 @@ def bench_osc(frames: int) -> dict:
             "sink_osc_frames_per_s": rate(frames, node_s),
             "graph_sine_to_osc_frames_per_s": rate(frames, result.stats.seconds),
             "reference_python_osc_frames_per_s": rate(frames, ref_s)}
+
+
+# --- Live Link Face / iFacialMocap -----------------------------------------------------------------
+def weights52_posed() -> Weights:
+    from facegraph.engine.face_values import Gaze
+    from tests.plugins.filter_support import pose
+
+    w = weights52()
+    return Weights(w.names, w.values, True, {}, pose(12.0, -5.0, 3.0), Gaze(4.0, 2.0, 3.0, 2.0))
+
+
+def bench_livelink(frames: int) -> dict:
+    from facegraph.engine.packet import Packet
+    from facegraph.plugins.sinks.livelink import LiveLinkSink
+
+    sink_socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sink_socket.bind(("127.0.0.1", 0))  # nobody reads: the kernel drops overflow, the sink never blocks
+    port = sink_socket.getsockname()[1]
+    w = weights52_posed()
+    node = LiveLinkSink("ll", LiveLinkSink.config_schema.validate({"port": port}))
+    node.open(None)
+    start = time.perf_counter()
+    for i in range(frames):
+        node.process({"weights": Packet(w, i, i / 60, "b")})
+    node_s = time.perf_counter() - start
+    size = len(node.datagram(w, 0.0))
+    node.close()
+
+    head = struct.pack(">B", 6) + struct.pack(">i", 36) + b"0" * 36 + struct.pack(">i", 9) + b"facegraph"
+    values = w.values.tolist() + [0.2, -0.08, 0.05, 0.07, 0.03, 0.0, 0.05, 0.03, 0.0]
+    ref = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    start = time.perf_counter()
+    for i in range(frames):
+        ref.sendto(head + struct.pack(">ifiiB61f", i, 0.0, 60, 1, 61, *values), ("127.0.0.1", port))
+    ref_s = time.perf_counter() - start
+    ref.close()
+
+    spec = {"version": 1, "mode": "offline", "nodes": [
+        {"id": "sine", "type": "source.sine", "config": {"names": ARKIT, "fps": 0, "count": frames}},
+        {"id": "ll", "type": "sink.livelink", "inputs": {"weights": "sine.weights"}, "config": {"port": port}}]}
+    result = build_graph(spec).run()
+    sink_socket.close()
+    return {"shapes": 52, "frames": frames, "datagram_bytes": size,
+            "sink_livelink_frames_per_s": rate(frames, node_s),
+            "graph_sine_to_livelink_frames_per_s": rate(frames, result.stats.seconds),
+            "reference_struct_pack_frames_per_s": rate(frames, ref_s)}
+
+
+def bench_ifacialmocap(frames: int) -> dict:
+    from facegraph.engine.packet import Packet
+    from facegraph.plugins.sinks.ifacialmocap import REQUEST, WIRE_NAMES, IFacialMocapSink
+
+    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    receiver.bind(("127.0.0.1", 0))
+    w = weights52_posed()
+    node = IFacialMocapSink("imc", IFacialMocapSink.config_schema.validate(
+        {"port": _free_port(), "reply_port": receiver.getsockname()[1], "rate": 0}))
+    node.open(None)
+    receiver.sendto(REQUEST.encode(), node.address)
+    deadline = time.monotonic() + 5
+    while not node.clients and time.monotonic() < deadline:
+        node.poll_requests()
+        time.sleep(0.001)
+    start = time.perf_counter()
+    for i in range(frames):
+        node.process({"weights": Packet(w, i, i / 60, "b")})
+    node_s = time.perf_counter() - start
+    size = len(node.encoder.text(w))
+    node.close()
+
+    ref = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    target = receiver.getsockname()
+    start = time.perf_counter()
+    for _ in range(frames):
+        ints = [int(round(v * 100)) for v in w.values.tolist()]
+        text = "|".join(f"{n}-{v}" for n, v in zip(WIRE_NAMES, ints)) + "|=head#-5,12,3,0.001,0,0.005|" \
+            "rightEye#2,3,0|leftEye#2,4,0|"
+        ref.sendto(text.encode("ascii"), target)
+    ref_s = time.perf_counter() - start
+    ref.close()
+    receiver.close()
+    return {"shapes": 52, "frames": frames, "datagram_bytes": size,
+            "sink_ifacialmocap_frames_per_s": rate(frames, node_s),
+            "reference_fstring_join_frames_per_s": rate(frames, ref_s)}
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 # --- ZeroMQ ------------------------------------------------------------------------------------
@@ -208,6 +303,8 @@ def main(argv: list[str] | None = None) -> None:
     n = lambda count: max(10, int(count * scale))  # noqa: E731
     report = {
         "osc_vmc": bench_osc(n(3000)),
+        "livelink": bench_livelink(n(5000)),
+        "ifacialmocap": bench_ifacialmocap(n(5000)),
         "zmq": bench_zmq(n(20000), n(300)),
         "maya": bench_maya(n(2000)),
         "video": bench_video(n(600)),
