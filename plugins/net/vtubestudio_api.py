@@ -49,7 +49,11 @@ class VtsApiError(RuntimeError):
 
 
 class VtsAuthError(RuntimeError):
-    """No token: the user denied access, or never answered VTube Studio's popup."""
+    """No token: the user denied access (`denied`), or never answered VTube Studio's popup."""
+
+    def __init__(self, text: str, denied: bool = False):
+        super().__init__(text)
+        self.denied = denied
 
 
 def envelope(message_type: str, request_id: str, data: dict | None = None) -> dict:
@@ -216,7 +220,8 @@ class Session:
                                 {"pluginName": self.name, "pluginDeveloper": self.developer},
                                 timeout=self.approval_timeout, prefix="token")
         except VtsApiError as exc:
-            raise VtsAuthError(f"VTube Studio refused a token ({exc.message or exc.error_id})") from None
+            raise VtsAuthError(f"VTube Studio refused a token ({exc.message or exc.error_id})",
+                               denied=exc.error_id == TOKEN_DENIED) from None
         token = data.get("authenticationToken")
         if not isinstance(token, str) or not token:
             raise VtsAuthError("VTube Studio's token response carries no authenticationToken")

@@ -128,7 +128,7 @@ class VtubeStudioSink(Sink):
     Studio shows a popup asking to allow the plugin `plugin_name` by `plugin_developer`; the
     token it grants is stored in `token_file` (default: the user's facegraph data folder,
     vtubestudio-token.json, mode 0600), never in the graph, and sent on every connect. A revoked
-    token is requested again. Per frame one InjectParameterDataRequest sets VTube Studio's
+    token is requested again; after a "Deny" nothing more is asked or sent in that run. Per frame one InjectParameterDataRequest sets VTube Studio's
     default parameters (docs/io.md has the formula of each); no face or a NaN anywhere sends
     faceFound false with the rest values. Sending happens on a helper thread with a one-frame
     queue (latest wins, replaced frames counted as dropped), at most `rate` frames per second;
@@ -181,6 +181,7 @@ class VtubeStudioSink(Sink):
         self._seen_errors: set[int] = set()
         self._down_since: float | None = None
         self._ever_connected = False
+        self.denied = False
         self._thread = threading.Thread(target=self._run, name=f"vtubestudio-{self.id}", daemon=True)
         self._thread.start()
 
@@ -193,6 +194,9 @@ class VtubeStudioSink(Sink):
     def process(self, packets):
         data = self.frame_data(packets["weights"].value)
         with self._cond:
+            if self.denied:
+                self.dropped += 1
+                return
             if self._pending is not None:
                 self.dropped += 1
             self._pending = data
@@ -246,6 +250,9 @@ class VtubeStudioSink(Sink):
                     backoff = 0.0
                 except (VtsUnavailable, VtsAuthError) as exc:
                     self.session.close()
+                    if isinstance(exc, VtsAuthError) and exc.denied:
+                        self._denied(exc)
+                        return
                     backoff = self._went_down(exc, backoff)
                     self._discard_pending()
                     self._stop.wait(backoff)
@@ -262,6 +269,13 @@ class VtubeStudioSink(Sink):
             except VtsUnavailable as exc:
                 self._drop()
                 backoff = self._went_down(exc, backoff)
+
+    def _denied(self, exc: VtsAuthError) -> None:
+        """The user clicked Deny: no more popups this run; frames are dropped (counted) until close."""
+        self.denied = True
+        log.error("sink '%s': %s; nothing is sent to VTube Studio in this run (run the graph again to be "
+                  "asked again)", self.id, exc)
+        self._discard_pending()
 
     def _drop(self) -> None:
         with self._cond:  # process() counts under the same lock

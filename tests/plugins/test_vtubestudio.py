@@ -228,5 +228,5 @@ def test_denied_access_sends_nothing_and_keeps_the_graph_alive(tmp_path):
     with FakeVTubeStudio(approve=False) as server:
         graph = vts_graph(live_frames(30), tmp_path, server.port)
         assert graph.run().exit_code == 0
-    assert server.injections == [] and server.token_requests >= 1
-    assert not (tmp_path / "token.json").exists()
+    assert server.injections == [] and server.token_requests == 1  # one popup, not one per retry
+    assert graph.nodes["vts"].dropped == 30 and not (tmp_path / "token.json").exists()
