@@ -13,6 +13,10 @@
   shapes with a pose and gaze, to a loopback socket; ifacialmocap after a real request), and the whole
   graph source.sine -> sink; reference: a bare struct.pack of the same Live Link layout + sendto, and
   a plain f-string join of the same iFacialMocap text + sendto.
+- vtubestudio: frames/s of VTube Studio InjectParameterDataRequests (19 default parameters from 52
+  shapes, pose and gaze): encoding alone, encode + send + read the answer in lock-step as the sink's
+  helper thread does (to tests/fakes/vtubestudio_server.py), and the graph source.sine -> sink; reference:
+  a bare websockets client sending the same pre-encoded text and reading each answer.
 - video: decode frames/s of a 640x480 MJPG file through source.video (graph into sink.null)
   versus a plain cv2.VideoCapture read loop.
 """
@@ -187,6 +191,60 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+# --- VTube Studio ------------------------------------------------------------------------------
+def bench_vtubestudio(frames: int) -> dict:
+    from websockets.sync.client import connect
+
+    from facegraph.plugins.net.vtubestudio_api import Session, TokenStore, envelope
+    from facegraph.plugins.sinks.vtubestudio import ScoreReader, inject_data, parameters
+    from tests.fakes.vtubestudio_server import FakeVTubeStudio
+
+    w = weights52_posed()
+    reader = ScoreReader()
+    start = time.perf_counter()
+    for _ in range(frames):
+        json.dumps(envelope("InjectParameterDataRequest", "fg-inject-1", inject_data(*parameters(w, reader(w)))),
+                   separators=(",", ":"), allow_nan=False)
+    encode_s = time.perf_counter() - start
+    with tempfile.TemporaryDirectory() as tmp, FakeVTubeStudio() as server:
+        url = f"ws://127.0.0.1:{server.port}"
+        session = Session(url, "facegraph", "facegraph", TokenStore(Path(tmp) / "t.json", "facegraph", "facegraph"),
+                          reply_timeout=5.0, approval_timeout=5.0)
+        session.connect()
+        session.authenticate()
+        start = time.perf_counter()
+        for _ in range(frames):  # what the sink's helper thread does per frame: encode, send, read the answer
+            session.request("InjectParameterDataRequest", inject_data(*parameters(w, reader(w))), prefix="inject")
+        sink_s = time.perf_counter() - start
+        session.close()
+        text = json.dumps(envelope("InjectParameterDataRequest", "ref", inject_data(*parameters(w, reader(w)))))
+        token = json.loads((Path(tmp) / "t.json").read_text())["authenticationToken"]
+        with connect(url, compression=None) as ws:  # reference: the same text, pre-encoded, bare client
+            ws.send(json.dumps(envelope("AuthenticationRequest", "a", {
+                "pluginName": "facegraph", "pluginDeveloper": "facegraph", "authenticationToken": token})))
+            ws.recv()
+            start = time.perf_counter()
+            for _ in range(frames):
+                ws.send(text)
+                ws.recv()
+            ref_s = time.perf_counter() - start
+        spec = {"version": 1, "mode": "offline", "nodes": [
+            {"id": "sine", "type": "source.sine", "config": {"names": ARKIT, "fps": 0, "count": frames}},
+            {"id": "vts", "type": "sink.vtubestudio", "inputs": {"weights": "sine.weights"},
+             "config": {"port": server.port, "token_file": str(Path(tmp) / "t.json"), "rate": 0}}]}
+        graph = build_graph(spec)
+        result = graph.run()
+        node = graph.nodes["vts"]
+    return {"parameters": 19, "frames": frames, "message_bytes": len(text),
+            "encode_frames_per_s": rate(frames, encode_s),
+            "sink_vtubestudio_encode_send_answer_frames_per_s": rate(frames, sink_s),
+            "graph_sine_to_vtubestudio_frames_per_s": rate(frames, result.stats.seconds),
+            "graph_sent": node.sent, "graph_dropped_latest_wins": node.dropped,
+            "reference_bare_websockets_client_frames_per_s": rate(frames, ref_s),
+            "note": "lock-step to the fake server in Python on the same machine; the graph never waits on it "
+                    "(frames it outruns are dropped, latest wins)"}
+
+
 # --- ZeroMQ ------------------------------------------------------------------------------------
 def _pubsub(count: int, make, decode) -> float:
     """Seconds to deliver `count` messages PUB -> SUB over tcp loopback: make(i) on the sending
@@ -305,6 +363,7 @@ def main(argv: list[str] | None = None) -> None:
         "osc_vmc": bench_osc(n(3000)),
         "livelink": bench_livelink(n(5000)),
         "ifacialmocap": bench_ifacialmocap(n(5000)),
+        "vtubestudio": bench_vtubestudio(n(3000)),
         "zmq": bench_zmq(n(20000), n(300)),
         "maya": bench_maya(n(2000)),
         "video": bench_video(n(600)),
