@@ -1,7 +1,7 @@
 # Webcam -> face tracking -> 1-euro smoothing, hold/ease on tracking loss -> Unreal Live Link Face (UDP).
-# For a MetaHuman (or any ARKit-driven face) in Unreal Engine: in Unreal open Window > Live Link, add a
-# "Live Link Face" source (or rely on the LiveLinkFace plugin's default UDP port 11111) and pick the
-# subject `facegraph` in the face's Live Link settings.
+# For a MetaHuman (or any ARKit-driven face) in Unreal Engine: enable the Live Link and Live Link Face
+# (Apple ARKit face support) plugins, which listen on UDP 11111 as for the iPhone app; the subject
+# `facegraph` appears in Window > Live Link; pick it as the face's Live Link subject.
 #   facegraph run graphs/webcam_livelink.yaml [--set cam.device=1] [--set ll.host=UNREAL_PC_IP]
 # Head yaw/pitch/roll and eye angles go out in radians from the tracked pose and gaze; see docs/io.md.
 version: 1

@@ -202,7 +202,9 @@ def test_live_60fps_with_nobody_listening_then_a_receiver_appearing():
     finally:
         result = running.stop()
     assert first["values"] is not None and count >= 15         # ~60 fps reached it
-    assert result.stats.nodes["ll"].errors == 0
+    stats = result.stats.nodes["ll"]
+    assert stats.errors == 0 and stats.packets_in >= 45
+    assert stats.processing.summary_ms()["p95"] < 20            # never waits on the receiver (16.7 ms a frame)
 
 
 def test_send_failures_are_counted_drops_not_fatal():
