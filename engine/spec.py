@@ -11,6 +11,7 @@ import yaml
 
 from .errors import GraphError, GraphErrors, did_you_mean
 from .files import MB, read_text_limited
+from .yaml_text import load_yaml, scalar
 
 MODES = ("live", "offline")
 POLICIES = ("latest", "block")
@@ -66,12 +67,14 @@ def load_spec(path: str | Path) -> GraphSpec:
 def parse_spec(text: str, file: str = "<graph>") -> GraphSpec:
     """Parse YAML text into a GraphSpec, reporting every structural mistake found."""
     try:
-        doc = yaml.safe_load(text)
+        doc = load_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{file}:{mark.line + 1}:{mark.column + 1}" if mark else file
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise GraphError(f"YAML syntax error: {problem}", file=where) from None
+    except (ValueError, RecursionError) as exc:   # a 5,000-digit number, nesting beyond the parser's depth
+        raise GraphError(f"YAML value not readable: {type(exc).__name__}: {str(exc)[:120]}", file=file) from None
     return spec_from_dict(doc, file)
 
 
@@ -196,8 +199,4 @@ def apply_overrides(spec: GraphSpec, overrides: Iterable[str]) -> None:
         if node is None:
             raise GraphError(f"--set {item!r}: no node '{node_id}'"
                              + did_you_mean(node_id, [n.id for n in spec.nodes]), file=spec.file)
-        try:
-            value = yaml.safe_load(text) if text.strip() else ""
-        except yaml.YAMLError:
-            value = text  # not valid YAML: take it as a plain string
-        node.config[key] = value
+        node.config[key] = scalar(text)   # YAML 1.2: 12:30 stays a string, a bare - is '-' (stdout)

@@ -30,6 +30,7 @@ import yaml
 
 from facegraph.engine.errors import FacegraphError, did_you_mean
 from facegraph.engine.files import MB, read_text_limited
+from facegraph.engine.yaml_text import load_yaml
 from facegraph.plugins.net.maya_port import valid_attr, valid_node
 
 SIDES = ("L", "R", "C")
@@ -202,13 +203,17 @@ def load_rig(path: str | Path) -> Rig:
     """Read and check a rig YAML file (not its geometry)."""
     path = Path(path)
     try:
-        raw = yaml.safe_load(read_text_limited(path, 16 * MB, "rig file"))
+        raw = load_yaml(read_text_limited(path, 16 * MB, "rig file"))
     except OSError as exc:
         raise RigError(f"{path}: cannot read rig file: {exc.strerror or exc}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
         raise RigError(f"{path}:{where} not valid YAML: {getattr(exc, 'problem', None) or exc}") from None
+    except UnicodeDecodeError:
+        raise RigError(f"{path}: not a UTF-8 text file") from None
+    except (ValueError, RecursionError) as exc:   # a 5,000-digit number, nesting beyond the parser's depth
+        raise RigError(f"{path}: YAML value not readable: {type(exc).__name__}: {str(exc)[:120]}") from None
     return rig_from_dict(raw, path)
 
 

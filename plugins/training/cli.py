@@ -82,20 +82,15 @@ def view_from_args(args: argparse.Namespace):
 
 def regressor_config(pairs: list[str]) -> dict:
     """{key: value} from KEY=VALUE strings, values read as YAML scalars (true, 3, 0.5, text)."""
-    import yaml
-
     from facegraph.engine.errors import FacegraphError
+    from facegraph.engine.yaml_text import scalar
 
     out = {}
     for pair in pairs:
         key, sep, text = pair.partition("=")
         if not sep or not key.strip():
             raise FacegraphError(f"--regressor-config: expected KEY=VALUE, found {pair!r}")
-        try:
-            value = yaml.safe_load(text) if text else ""
-        except yaml.YAMLError:
-            value = text
-        out[key.strip()] = value
+        out[key.strip()] = scalar(text)
     return out
 
 
