@@ -342,6 +342,10 @@ def _geometry_ref(raw: Any, names: list[str], base: Path, fail) -> GeometryRef:
         else:
             fail("geometry.shapes", f"expected a template like 'shapes/{{name}}.obj' or a map, found {shapes!r}")
         ref = GeometryRef("obj", neutral=base / raw["neutral"], shapes=shapes)
+        for name in names:   # shape files stay inside the rig's folder, as glTF buffers do
+            relative = Path(shapes[name] if isinstance(shapes, Mapping) else shapes.format(name=name))
+            if relative.is_absolute() or ".." in relative.parts:
+                fail(f"geometry.shapes.{name}", f"{str(relative)!r} points outside the rig folder")
     else:
         fail("geometry.format", f"expected gltf or obj, found {fmt!r}")
     for key in raw:

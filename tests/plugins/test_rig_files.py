@@ -183,3 +183,13 @@ def test_writer_stores_local_and_empty_targets_sparse_and_reads_them_back(tmp_pa
     np.testing.assert_array_equal(mesh.targets["local"], local)
     np.testing.assert_array_equal(mesh.targets["none"], 0)
     np.testing.assert_array_equal(mesh.targets["full"], full)
+
+
+@pytest.mark.parametrize("shapes", ["'../{name}.obj'", "'/etc/{name}.obj'", "{jaw: ../../jaw.obj}"])
+def test_obj_shape_files_stay_inside_the_rig_folder(tmp_path, shapes):
+    from facegraph.plugins.rigs.rig import RigError, load_rig
+
+    (tmp_path / "rig.yaml").write_text(f"name: r\nblendshapes: [jaw]\ngeometry: {{format: obj, neutral: n.obj, "
+                                       f"shapes: {shapes}}}\n")
+    with pytest.raises(RigError, match="'geometry.shapes.jaw': .* points outside the rig folder"):
+        load_rig(tmp_path / "rig.yaml")
