@@ -29,7 +29,10 @@ from .head import live_link_angles, usable_gaze, usable_pose
 log = logging.getLogger("facegraph")
 
 VERSION = 6
-MAX_NAME_BYTES = 255   # facegraph's limit; Unreal keeps both as FName/FString
+# Unreal's receiver (AppleARKitLiveLinkSource.cpp) reads into a buffer sized for 256 TCHARs per name and
+# ignores datagrams not longer than the 61 floats plus two 1-character names: 255 bytes each keeps
+# every face datagram inside both bounds.
+MAX_NAME_BYTES = 255
 
 
 def _udp_order() -> tuple[str, ...]:
