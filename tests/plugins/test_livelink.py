@@ -109,6 +109,7 @@ def test_52_arkit_names_land_at_unreal_indices_including_the_jaw_and_mouth_trap(
     data = encode_one(w(["jawLeft", "jawRight", "mouthLeft", "mouthRight"], [0.15, 0.16, 0.21, 0.22]))
     raw = struct.unpack(">61f", data[-244:])
     assert data[-245] == 61
+    assert [round(raw[i], 2) for i in (15, 16, 21, 22)] == [0.15, 0.16, 0.21, 0.22]
     # Unreal's receiver ignores datagrams of at most 1 + 16 (frame time) + 1 + 61 * 4 + 2 + 2 bytes
     assert len(data) > 1 + 16 + 1 + 61 * 4 + 2 + 2
 
@@ -118,7 +119,6 @@ def test_longest_names_still_fit_unreals_receive_buffer(udp):
     data = udp.recv(65536)
     assert decode(data)["subject"] == "s" * 255
     assert len(data) <= 1 + 16 + 1 + 61 * 4 + 2 * 256 + 2 * 256   # MAX_BLEND_SHAPE_PACKET_SIZE, 2-byte TCHAR
-    assert [round(raw[i], 2) for i in (15, 16, 21, 22)] == [0.15, 0.16, 0.21, 0.22]
 
 
 def encode_one(weights) -> bytes:
