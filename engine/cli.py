@@ -8,7 +8,6 @@ import logging
 import os
 import sys
 from importlib import metadata
-from pathlib import Path
 
 from .errors import FacegraphError, GraphError, GraphErrors
 from .graph import load_graph
@@ -59,15 +58,25 @@ def _parser() -> argparse.ArgumentParser:
 
 def _cmd_run(args) -> int:
     graph = load_graph(args.graph, args.overrides, mode=args.mode)
+    stats_file = _open_stats_json(args.stats_json) if args.stats_json else None   # before the run, not after
     result = graph.run(handle_signals=True, progress=not args.quiet)
     if args.stats:
         print(result.stats.table(), file=sys.stderr)
-    if args.stats_json:
+    if stats_file is not None:
         data = result.stats.to_dict() | {"exit_code": result.exit_code}
-        Path(args.stats_json).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+        with stats_file:
+            stats_file.write(json.dumps(data, indent=2) + "\n")
     if result.message:
         print(f"facegraph: {result.message}", file=sys.stderr)
     return result.exit_code
+
+
+def _open_stats_json(path: str):
+    """The --stats-json file, opened for writing; FacegraphError naming it when it cannot be."""
+    try:
+        return open(path, "w", encoding="utf-8")
+    except OSError as exc:
+        raise FacegraphError(f"--stats-json {path}: cannot write: {exc.strerror or exc}") from None
 
 
 def _cmd_validate(args) -> int:

@@ -65,6 +65,15 @@ def test_run_writes_output_and_stats(cli, write_graph, tmp_path):
     assert json.loads((tmp_path / "s.json").read_text())["nodes"]["out"]["in"] == 5
 
 
+def test_an_unwritable_stats_json_is_one_line_before_the_run(cli, write_graph, tmp_path):
+    out = tmp_path / "o.jsonl"
+    path = write_graph(LIVE_FOREVER.replace("OUT", str(out)).replace("mode: live", "mode: offline")
+                       .replace("{fps: 100}", "{fps: 0, count: 5, names: [x]}"))
+    code, _, err = cli("run", path, "--stats-json", tmp_path / "no" / "such" / "dir" / "s.json")
+    assert code == 1 and "--stats-json" in err and "cannot write" in err and "Traceback" not in err
+    assert not out.exists()                                        # nothing ran
+
+
 def test_run_set_override_reaches_the_node(cli, write_graph, tmp_path):
     out = tmp_path / "o.jsonl"
     path = write_graph(LIVE_FOREVER.replace("OUT", str(out)).replace("mode: live", "mode: offline"))
