@@ -10,7 +10,8 @@ Behaviour (github.com/DenchiSoft/VTubeStudio README "API Details", Files/ErrorID
 - AuthenticationTokenRequest: pluginName/pluginDeveloper 3-32 characters (52/53); with
   `approve` True a new token is issued, else APIError 50 (the user clicked "Deny").
 - AuthenticationRequest: names and a token issued to them -> authenticated true for this
-  session; a token it does not know (or a revoked one) -> authenticated false (the README's rule).
+  session; a token it does not know (or a revoked one) -> authenticated false (the README's rule),
+  or with wrong_token="error" an APIError 50 (as for requests after a revocation).
 - Any other request on a session that is not authenticated -> APIError 8.
 - InjectParameterDataRequest: parameterValues a non-empty list (450) of {id: a default parameter
   (453), value: a finite number in [-1e6, 1e6] (451), weight optional in [0, 1] (452)}; mode
@@ -49,8 +50,8 @@ def _reject_constant(name: str):
 
 
 class FakeVTubeStudio:
-    def __init__(self, approve: bool = True, port: int = 0):
-        self.approve, self.port = approve, port
+    def __init__(self, approve: bool = True, port: int = 0, wrong_token: str = "false"):
+        self.approve, self.port, self.wrong_token = approve, port, wrong_token
         self.tokens: dict[str, tuple[str, str]] = {}
         self.injections: list[dict] = []
         self.requests: list[str] = []          # messageType of every request, in order
@@ -203,6 +204,9 @@ class FakeVTubeStudio:
         with self.lock:
             owner = self.tokens.get(data["authenticationToken"])
         ok = owner == (data["pluginName"], data["pluginDeveloper"])
+        if not ok and self.wrong_token == "error":
+            session["authenticated"] = False
+            return self._error(request_id, 50, "Token invalid or revoked.", violation=False)
         session["authenticated"], session["generation"] = ok, self.revocations
         reason = "Token valid." if ok else "Token invalid."
         return self._message(request_id, response, {"authenticated": ok, "reason": reason})

@@ -147,10 +147,12 @@ def test_no_face_frames_send_face_found_false(vts, tmp_path):
     assert all(d["faceFound"] is False for d in vts.injections)
 
 
-def test_a_wrong_stored_token_is_replaced_by_a_new_one(vts, tmp_path, caplog):
+@pytest.mark.parametrize("answer", ["false", "error"])
+def test_a_wrong_stored_token_is_replaced_by_a_new_one(tmp_path, caplog, answer):
+    """VTube Studio answers a stale token with authenticated false (its README), or an APIError."""
     (tmp_path / "token.json").write_text(json.dumps({"pluginName": "facegraph", "pluginDeveloper": "facegraph",
                                                      "authenticationToken": "not-a-token"}))
-    with caplog.at_level(logging.WARNING, logger="facegraph"):
+    with FakeVTubeStudio(wrong_token=answer) as vts, caplog.at_level(logging.WARNING, logger="facegraph"):
         graph = vts_graph(live_frames(30), tmp_path, vts.port)
         assert graph.run().exit_code == 0
     assert vts.token_requests == 1 and vts.count("AuthenticationRequest") == 2
