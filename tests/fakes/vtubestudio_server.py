@@ -21,6 +21,7 @@ Behaviour (github.com/DenchiSoft/VTubeStudio README "API Details", Files/ErrorID
 - stop()/start()/restart(): the app closing and starting again on the same port (sessions are
   lost; issued tokens survive, as VTube Studio keeps its allowed plugins).
 - send_malformed(text): the next answer is preceded by that text (a peer's malformed message).
+- reply_delay: seconds before each InjectParameterDataRequest is answered (a slow VTube Studio).
 """
 
 from __future__ import annotations
@@ -50,8 +51,8 @@ def _reject_constant(name: str):
 
 
 class FakeVTubeStudio:
-    def __init__(self, approve: bool = True, port: int = 0, wrong_token: str = "false"):
-        self.approve, self.port, self.wrong_token = approve, port, wrong_token
+    def __init__(self, approve: bool = True, port: int = 0, wrong_token: str = "false", reply_delay: float = 0.0):
+        self.approve, self.port, self.wrong_token, self.reply_delay = approve, port, wrong_token, reply_delay
         self.tokens: dict[str, tuple[str, str]] = {}
         self.injections: list[dict] = []
         self.requests: list[str] = []          # messageType of every request, in order
@@ -171,6 +172,7 @@ class FakeVTubeStudio:
         if not session["authenticated"]:
             return self._error(request_id, 8, "This request requires authentication.")
         if message_type == "InjectParameterDataRequest":
+            time.sleep(self.reply_delay)  # a busy VTube Studio
             return self._inject(request_id, response, data)
         return self._message(request_id, response, {})
 

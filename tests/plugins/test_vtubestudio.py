@@ -232,3 +232,16 @@ def test_denied_access_sends_nothing_and_keeps_the_graph_alive(tmp_path):
         assert graph.run().exit_code == 0
     assert server.injections == [] and server.token_requests == 1  # one popup, not one per retry
     assert graph.nodes["vts"].dropped == 30 and not (tmp_path / "token.json").exists()
+
+
+def test_a_slow_vtube_studio_gets_the_newest_frames_and_the_rest_are_counted(tmp_path):
+    with FakeVTubeStudio(reply_delay=0.05) as server:  # answers about 20 requests a second
+        items = [weights({"jawOpen": i / 120}, p=pose()) for i in range(120)]  # 2 s at 60 fps
+        graph = vts_graph(items, tmp_path, server.port)
+        result = graph.run()
+    assert result.exit_code == 0 and result.stats.seconds < 3.0  # the graph kept its pace
+    node = graph.nodes["vts"]
+    assert 10 <= node.sent <= 60 and node.sent + node.dropped == 120
+    assert server.violations == []
+    opened = [next(p["value"] for p in d["parameterValues"] if p["id"] == "MouthOpen") for d in server.injections]
+    assert opened == sorted(opened) and opened[-1] == pytest.approx(119 / 120, abs=1e-4)  # latest wins, last sent
