@@ -10,6 +10,7 @@ import time
 from datetime import datetime
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
+from facegraph.engine.errors import FatalNodeError
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
 
@@ -142,17 +143,30 @@ class CsvSink(Sink):
                     row[slot] = v
             line = (f"{timecode(self._base + seconds, self.config.fps)},{len(LIVE_LINK_FACE_COLUMNS)},"
                     + ",".join(f"{v:.6f}" for v in row))
-        self._file.write(line + "\n")
+        try:
+            self._file.write(line + "\n")
+            now = time.monotonic()
+            if now - self._last_flush >= self.config.flush_interval:
+                self._file.flush()
+                self._last_flush = now
+        except OSError as exc:   # a full disk mid-take: stop with exit 1 and say how far the take got
+            self._failed = True
+            raise FatalNodeError(f"cannot write {self.config.path}: {exc.strerror or exc}; the take stops "
+                                 f"after at most {self.rows} rows") from None
         self.rows += 1
-        now = time.monotonic()
-        if now - self._last_flush >= self.config.flush_interval:
-            self._file.flush()
-            self._last_flush = now
 
     def close(self):
         file = getattr(self, "_file", None)
-        if file is not None:
+        if file is None:
+            return
+        try:
             file.close()
+        except OSError as exc:   # the last buffered rows did not reach the disk
+            if not getattr(self, "_failed", False):
+                log.error("sink '%s': the last rows of %s were not written: %s", self.id, self.config.path,
+                          exc.strerror or exc)
+            return
+        if not getattr(self, "_failed", False):
             log.info("sink '%s': wrote %d rows to %s", self.id, self.rows, self.config.path)
 
 

@@ -7,6 +7,7 @@ import logging
 import sys
 
 from facegraph.engine import Field, Input, NodeError, Schema, Sink
+from facegraph.engine.errors import FatalNodeError
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.values import to_jsonable
 
@@ -36,16 +37,23 @@ class JsonlSink(Sink):
 
     def process(self, packets):
         packet = packets["in"]
-        self._lines += 1
         line = json.dumps({"seq": packet.seq, "t": packet.t, "value": to_jsonable(packet.value)},
                           allow_nan=False)
-        self._file.write(line + "\n")
-        self._file.flush()
+        try:
+            self._file.write(line + "\n")
+            self._file.flush()
+        except OSError as exc:   # a full disk: stop with exit 1, never report lines that were not written
+            raise FatalNodeError(f"cannot write {self.config.path}: {exc.strerror or exc}; "
+                                 f"{self._lines} complete lines were written") from None
+        self._lines += 1
 
     def close(self):
         file = getattr(self, "_file", None)
         if file is not None and self._owned:
-            file.close()
+            try:
+                file.close()
+            except OSError:
+                pass   # process() already stopped the graph on the failed write
             log.info("sink '%s': wrote %d line%s to %s", self.id, self._lines, "" if self._lines == 1 else "s", self.config.path)
 
 

@@ -1,0 +1,33 @@
+"""A full disk mid-take stops the graph with exit 1 and says how far the file got (it used to exit 0)."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from facegraph.engine import build_graph
+
+full = pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full on this OS")
+
+
+def run_into(sink: dict) -> object:
+    return build_graph({"version": 1, "mode": "offline", "nodes": [
+        {"id": "sine", "type": "source.sine", "config": {"names": ["a", "b"], "fps": 0, "count": 50}},
+        {"id": "out", "inputs": {list(sink.pop("port").items())[0][0]: "sine.weights"}, **sink}]}).run()
+
+
+@full
+def test_jsonl_to_a_full_disk_is_exit_1_with_a_true_count(caplog):
+    result = run_into({"type": "sink.jsonl", "config": {"path": "/dev/full"}, "port": {"in": None}})
+    assert result.exit_code == 1
+    assert "cannot write /dev/full" in result.message and "0 complete lines were written" in result.message
+    assert "wrote" not in caplog.text                                   # no 'wrote 50 lines' for nothing
+
+
+@full
+def test_csv_take_to_a_full_disk_is_exit_1(caplog):
+    result = run_into({"type": "sink.csv", "config": {"path": "/dev/full", "overwrite": True, "flush_interval": 0},
+                       "port": {"weights": None}})
+    assert result.exit_code == 1 and "cannot write /dev/full" in result.message and "take stops" in result.message
+    assert "wrote" not in caplog.text
