@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+import reprlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -16,10 +17,26 @@ REQUIRED = object()
 _TYPE_NAMES = {bool: "bool", int: "int", float: "float", str: "str", list: "list", dict: "map"}
 
 
+def short_repr(value: Any, width: int = 40) -> str:
+    """A repr of at most `width` characters whose cost is bounded too: a YAML alias bomb (a billion
+    laughs) is small in memory but its full repr() is not, so depth and lengths are capped first."""
+    text = _BOUNDED.repr(value)
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def _bounded_repr() -> reprlib.Repr:
+    bounded = reprlib.Repr()   # attributes, not keywords: Python 3.11's Repr takes none
+    bounded.maxlevel, bounded.maxstring, bounded.maxother, bounded.maxlong = 3, 60, 60, 60
+    bounded.maxlist = bounded.maxtuple = bounded.maxdict = bounded.maxset = 8
+    return bounded
+
+
+_BOUNDED = _bounded_repr()
+
+
 def _describe(value: Any) -> str:
     kind = _TYPE_NAMES.get(type(value), type(value).__name__)
-    text = repr(value)
-    return f"{kind} {text if len(text) <= 40 else text[:37] + '...'}"
+    return f"{kind} {short_repr(value)}"
 
 
 @dataclass(frozen=True)

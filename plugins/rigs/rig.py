@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from facegraph.engine.config import short_repr
 from facegraph.engine.errors import FacegraphError, did_you_mean
 from facegraph.engine.files import MB, read_text_limited
 from facegraph.engine.yaml_text import load_yaml
@@ -182,7 +183,7 @@ class Rig:
                 raise RigError(f"{source}: rig '{self.name}' has no blendshape '{key}'"
                                f"{did_you_mean(str(key), self.names)}")
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-                raise RigError(f"{source}: '{key}': expected a finite number, found {value!r}")
+                raise RigError(f"{source}: '{key}': expected a finite number, found {short_repr(value)}")
             vector[index[key]] = value
         return vector
 
@@ -228,10 +229,10 @@ def rig_from_dict(raw: Any, path: Path) -> Rig:
         if key not in _TOP_KEYS:
             fail(key, f"unknown key{did_you_mean(str(key), _TOP_KEYS)} (known: {', '.join(_TOP_KEYS)})")
     if raw.get("version", 1) != 1:
-        fail("version", f"expected 1, found {raw.get('version')!r}")
+        fail("version", f"expected 1, found {short_repr(raw.get('version'))}")
     name = raw.get("name") or path.parent.name
     if not isinstance(name, str):
-        fail("name", f"expected a string, found {name!r}")
+        fail("name", f"expected a string, found {short_repr(name)}")
     shapes = _shapes(raw.get("blendshapes"), fail)
     names = [s.name for s in shapes]
     threshold, rules = _rules(raw.get("rules") or {}, names, fail)
@@ -247,35 +248,35 @@ def rig_from_dict(raw: Any, path: Path) -> Rig:
 
 def _shapes(raw: Any, fail) -> list[Shape]:
     if not isinstance(raw, list) or not raw:
-        fail("blendshapes", f"expected a non-empty list of names or maps, found {raw!r}"[:200])
+        fail("blendshapes", f"expected a non-empty list of names or maps, found {short_repr(raw)}"[:200])
     shapes, seen = [], set()
     for i, item in enumerate(raw):
         where = f"blendshapes[{i}]"
         if isinstance(item, str):
             item = {"name": item}
         if not isinstance(item, Mapping):
-            fail(where, f"expected a name or a map with 'name', found {item!r}")
+            fail(where, f"expected a name or a map with 'name', found {short_repr(item)}")
         for key in item:
             if key not in _SHAPE_KEYS:
                 fail(where, f"unknown key '{key}'{did_you_mean(str(key), _SHAPE_KEYS)} "
                             f"(known: {', '.join(_SHAPE_KEYS)})")
         name = item.get("name")
         if not isinstance(name, str) or not name:
-            fail(where, f"expected 'name' to be a non-empty string, found {name!r}")
+            fail(where, f"expected 'name' to be a non-empty string, found {short_repr(name)}")
         if name in seen:
             fail(where, f"blendshape '{name}' is listed twice")
         seen.add(name)
         au = item.get("au")
         if au is not None and (isinstance(au, bool) or not isinstance(au, int) or au < 0):
-            fail(f"{where}.au", f"expected a FACS action-unit number, found {au!r}")
+            fail(f"{where}.au", f"expected a FACS action-unit number, found {short_repr(au)}")
         side = item.get("side")
         if side is not None and side not in SIDES:
-            fail(f"{where}.side", f"expected one of {', '.join(SIDES)}, found {side!r}")
+            fail(f"{where}.side", f"expected one of {', '.join(SIDES)}, found {short_repr(side)}")
         arkit = item.get("arkit", [])
         if isinstance(arkit, str):
             arkit = [arkit]
         if not isinstance(arkit, list) or not all(isinstance(a, str) for a in arkit):
-            fail(f"{where}.arkit", f"expected a list of names, found {arkit!r}")
+            fail(f"{where}.arkit", f"expected a list of names, found {short_repr(arkit)}")
         region = item.get("region")
         shapes.append(Shape(name, au, side, None if region is None else str(region), tuple(arkit),
                             str(item.get("doc", ""))))
@@ -284,16 +285,16 @@ def _shapes(raw: Any, fail) -> list[Shape]:
 
 def _rules(raw: Any, names: list[str], fail) -> tuple[float, list[ExclusionRule]]:
     if not isinstance(raw, Mapping):
-        fail("rules", f"expected a map with 'exclusive' (and 'threshold'), found {raw!r}")
+        fail("rules", f"expected a map with 'exclusive' (and 'threshold'), found {short_repr(raw)}")
     for key in raw:
         if key not in ("threshold", "exclusive"):
             fail(f"rules.{key}", "unknown key (known: threshold, exclusive)")
     threshold = raw.get("threshold", 0.05)
     if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or not 0 <= threshold < 1:
-        fail("rules.threshold", f"expected a number in [0, 1), found {threshold!r}")
+        fail("rules.threshold", f"expected a number in [0, 1), found {short_repr(threshold)}")
     groups = raw.get("exclusive") or []
     if not isinstance(groups, list):
-        fail("rules.exclusive", f"expected a list of groups, found {groups!r}")
+        fail("rules.exclusive", f"expected a list of groups, found {short_repr(groups)}")
     rules = []
     for i, group in enumerate(groups):
         where = f"rules.exclusive[{i}]"
@@ -302,19 +303,19 @@ def _rules(raw: Any, names: list[str], fail) -> tuple[float, list[ExclusionRule]
             max_active = group.get("max_active", 1)
             group = group.get("shapes")
         if not isinstance(group, list) or len(group) < 2:
-            fail(where, f"expected a list of at least 2 shape names, found {group!r}")
+            fail(where, f"expected a list of at least 2 shape names, found {short_repr(group)}")
         for shape in group:
             if shape not in names:
                 fail(where, f"no blendshape '{shape}'{did_you_mean(str(shape), names)}")
         if isinstance(max_active, bool) or not isinstance(max_active, int) or not 1 <= max_active < len(group):
-            fail(f"{where}.max_active", f"expected an int in [1, {len(group) - 1}], found {max_active!r}")
+            fail(f"{where}.max_active", f"expected an int in [1, {len(group) - 1}], found {short_repr(max_active)}")
         rules.append(ExclusionRule(tuple(group), max_active))
     return float(threshold), rules
 
 
 def _geometry_ref(raw: Any, names: list[str], base: Path, fail) -> GeometryRef:
     if not isinstance(raw, Mapping):
-        fail("geometry", f"expected a map, found {raw!r}")
+        fail("geometry", f"expected a map, found {short_repr(raw)}")
     fmt = raw.get("format")
     if fmt is None:
         source = str(raw.get("path") or raw.get("neutral") or "")
@@ -322,32 +323,32 @@ def _geometry_ref(raw: Any, names: list[str], base: Path, fail) -> GeometryRef:
     if fmt == "gltf":
         allowed = ("format", "path", "mesh")
         if not isinstance(raw.get("path"), str):
-            fail("geometry.path", f"expected the path of a .gltf or .glb file, found {raw.get('path')!r}")
+            fail("geometry.path", f"expected the path of a .gltf or .glb file, found {short_repr(raw.get('path'))}")
         mesh = raw.get("mesh")
         if mesh is not None and (isinstance(mesh, bool) or not isinstance(mesh, (int, str))):
-            fail("geometry.mesh", f"expected a mesh index or name, found {mesh!r}")
+            fail("geometry.mesh", f"expected a mesh index or name, found {short_repr(mesh)}")
         ref = GeometryRef("gltf", path=base / raw["path"], mesh=mesh)
     elif fmt == "obj":
         allowed = ("format", "neutral", "shapes")
         if not isinstance(raw.get("neutral"), str):
-            fail("geometry.neutral", f"expected the path of the neutral .obj, found {raw.get('neutral')!r}")
+            fail("geometry.neutral", f"expected the path of the neutral .obj, found {short_repr(raw.get('neutral'))}")
         shapes = raw.get("shapes")
         if isinstance(shapes, str):
             if "{name}" not in shapes:
-                fail("geometry.shapes", f"expected a template containing {{name}}, found {shapes!r}")
+                fail("geometry.shapes", f"expected a template containing {{name}}, found {short_repr(shapes)}")
         elif isinstance(shapes, Mapping):
             missing = [n for n in names if n not in shapes]
             if missing:
                 fail("geometry.shapes", f"no file for blendshape '{missing[0]}'")
         else:
-            fail("geometry.shapes", f"expected a template like 'shapes/{{name}}.obj' or a map, found {shapes!r}")
+            fail("geometry.shapes", f"expected a template like 'shapes/{{name}}.obj' or a map, found {short_repr(shapes)}")
         ref = GeometryRef("obj", neutral=base / raw["neutral"], shapes=shapes)
         for name in names:   # shape files stay inside the rig's folder, as glTF buffers do
             relative = Path(shapes[name] if isinstance(shapes, Mapping) else shapes.format(name=name))
             if relative.is_absolute() or ".." in relative.parts:
                 fail(f"geometry.shapes.{name}", f"{str(relative)!r} points outside the rig folder")
     else:
-        fail("geometry.format", f"expected gltf or obj, found {fmt!r}")
+        fail("geometry.format", f"expected gltf or obj, found {short_repr(fmt)}")
     for key in raw:
         if key not in allowed:
             fail(f"geometry.{key}", f"unknown key for format {fmt} (known: {', '.join(allowed)})")
@@ -357,21 +358,21 @@ def _geometry_ref(raw: Any, names: list[str], base: Path, fail) -> GeometryRef:
 def _render_options(raw: Any, fail) -> dict:
     """Renderer settings: background/light as 3 numbers, ambient in [0, 1], fill in (0, 1]."""
     if not isinstance(raw, Mapping):
-        fail("render", f"expected a map, found {raw!r}")
+        fail("render", f"expected a map, found {short_repr(raw)}")
     for key, value in raw.items():
         where = f"render.{key}"
         if key in ("background", "light"):
             if (not isinstance(value, list) or len(value) != 3
                     or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-                fail(where, f"expected 3 numbers, found {value!r}")
+                fail(where, f"expected 3 numbers, found {short_repr(value)}")
             if key == "background" and not all(0 <= v <= 1 for v in value):
-                fail(where, f"expected RGB values in [0, 1], found {value!r}")
+                fail(where, f"expected RGB values in [0, 1], found {short_repr(value)}")
             if key == "light" and not any(value):
                 fail(where, "expected a non-zero direction")
         elif key in ("ambient", "fill"):
             low_ok = (lambda v: v >= 0) if key == "ambient" else (lambda v: v > 0)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (low_ok(value) and value <= 1):
-                fail(where, f"expected a number in {'[0, 1]' if key == 'ambient' else '(0, 1]'}, found {value!r}")
+                fail(where, f"expected a number in {'[0, 1]' if key == 'ambient' else '(0, 1]'}, found {short_repr(value)}")
         else:
             fail(where, "unknown key (known: background, light, ambient, fill)")
     return dict(raw)
@@ -379,7 +380,7 @@ def _render_options(raw: Any, fail) -> dict:
 
 def _landmarks(raw: Any, fail) -> LandmarkMap:
     if not isinstance(raw, Mapping) or not isinstance(raw.get("scheme"), str):
-        fail("landmarks", f"expected a map with 'scheme' and 'vertices', found {raw!r}"[:200])
+        fail("landmarks", f"expected a map with 'scheme' and 'vertices', found {short_repr(raw)}"[:200])
     for key in raw:
         if key not in ("scheme", "vertices", "doc"):
             fail(f"landmarks.{key}", "unknown key (known: scheme, vertices, doc)")
@@ -392,24 +393,24 @@ def _landmarks(raw: Any, fail) -> LandmarkMap:
 
 def _maya(raw: Any, names: list[str], fail) -> MayaBinding:
     if not isinstance(raw, Mapping):
-        fail("maya", f"expected a map with 'node', found {raw!r}")
+        fail("maya", f"expected a map with 'node', found {short_repr(raw)}")
     for key in raw:
         if key not in ("node", "mesh", "aliases"):
             fail(f"maya.{key}", "unknown key (known: node, mesh, aliases)")
     node = raw.get("node")
     if not isinstance(node, str) or not valid_node(node):
-        fail("maya.node", f"expected a Maya node name (letters, digits, _, namespaces), found {node!r}")
+        fail("maya.node", f"expected a Maya node name (letters, digits, _, namespaces), found {short_repr(node)}")
     mesh = raw.get("mesh")
     if mesh is not None and (not isinstance(mesh, str) or not valid_node(mesh)):
-        fail("maya.mesh", f"expected a Maya node name, found {mesh!r}")
+        fail("maya.mesh", f"expected a Maya node name, found {short_repr(mesh)}")
     aliases = raw.get("aliases") or {}
     if not isinstance(aliases, Mapping):
-        fail("maya.aliases", f"expected a map shape -> alias, found {aliases!r}")
+        fail("maya.aliases", f"expected a map shape -> alias, found {short_repr(aliases)}")
     for shape, alias in aliases.items():
         if shape not in names:
             fail("maya.aliases", f"no blendshape '{shape}'{did_you_mean(str(shape), names)}")
         if not isinstance(alias, str) or not valid_attr(alias):
-            fail(f"maya.aliases.{shape}", f"expected a Maya attribute name, found {alias!r}")
+            fail(f"maya.aliases.{shape}", f"expected a Maya attribute name, found {short_repr(alias)}")
     for shape in names:
         if shape not in aliases and not valid_attr(shape):
             fail("maya.aliases", f"blendshape '{shape}' is not a valid Maya name; give it an alias")

@@ -58,3 +58,26 @@ def test_a_rig_file_with_a_duplicate_key_is_refused(tmp_path):
                                        "geometry: {format: obj, neutral: n.obj, shapes: '{name}.obj'}\n")
     with pytest.raises(FacegraphError, match="rig.yaml: line 2 not valid YAML: duplicate key 'name'"):
         load_rig(tmp_path / "rig.yaml")
+
+
+def test_a_billion_laughs_config_value_is_described_in_bounded_memory():
+    """YAML aliases 9 deep nest 9^9 items in a few lines; the error message must not expand them."""
+    import tracemalloc
+
+    from facegraph.engine import build_graph
+    from facegraph.engine.errors import GraphErrors
+
+    lines = ["a: &a [x, x, x, x, x, x, x, x, x]"]
+    for i in range(7):                       # 9^8 leaves: a full repr() would be ~1.7 GB of text
+        parent, child = chr(97 + i), chr(98 + i)
+        lines.append(f"{child}: &{child} [" + ", ".join([f"*{parent}"] * 9) + "]")
+    doc = ("version: 1\nnodes:\n  - id: s\n    type: source.sine\n    config:\n      fps: 0\n      names:\n"
+           + "".join(f"        {line}\n" for line in lines))
+    tracemalloc.start()
+    try:
+        with pytest.raises((GraphError, GraphErrors), match="'names': expected list of str, found map"):
+            build_graph(parse_spec(doc, "laughs.yaml"))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 50 * 1024 * 1024
