@@ -38,7 +38,7 @@ def run_engine(hops: int, count: int, fps: float, mode: str) -> dict:
     graph = build_graph(chain_spec(hops, count, fps, mode))
     result = graph.run()
     sink = result.stats.nodes["sink"]
-    e2e = np.asarray(sink.end_to_end._samples) * 1e6
+    e2e = sink.end_to_end.samples() * 1e6
     return {"packets_per_s": round(sink.packets_in / result.stats.seconds),
             "received": sink.packets_in, "dropped": sum(s.dropped for s in result.stats.nodes.values()),
             "hop_us_median": round(float(np.median(e2e)) / (hops + 1), 2),

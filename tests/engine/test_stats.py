@@ -79,3 +79,19 @@ def test_table_columns_never_run_together():
     assert "123456789012" in lines[2] and "123456789.000" in lines[2] and "-2851.000" in lines[3]
     assert len({len(line) for line in lines[:2]}) == 1
     assert json.loads(GraphStats({"out": sink}, 1.0).to_json())["nodes"]["out"]["end_to_end_ms"]["p50"] == -2851.0
+
+
+def test_latency_memory_is_fixed_from_the_first_sample():
+    """A day-long graph keeps the same recorder memory as a minute-long one; percentiles are of the recent past."""
+    from facegraph.engine.stats import LatencyRecorder
+
+    recorder = LatencyRecorder(capacity=100)
+    before = recorder._samples.nbytes
+    for i in range(1000):
+        recorder.add(0.001 if i < 900 else 0.005)
+    assert recorder._samples.nbytes == before and recorder.count == 1000
+    assert len(recorder.samples()) == 100
+    assert recorder.summary_ms() == {"p50": 5.0, "p95": 5.0, "max": 5.0}     # the last 100 samples only
+    fresh = LatencyRecorder(capacity=100)
+    fresh.add(0.002)
+    assert fresh.summary_ms()["p50"] == 2.0 and fresh.summary_ms()["max"] == 2.0
