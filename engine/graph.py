@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
@@ -150,17 +151,20 @@ def _topological_order(spec: GraphSpec, classes: dict[str, type[Node]], file: st
         for port, wire in node.inputs.items():
             if not cls.inputs[port].side:
                 deps[node.id].add(wire.node)
+    dependants: dict[str, list[str]] = {n.id: [] for n in spec.nodes}
+    for node_id, needs in deps.items():
+        for upstream in needs:
+            dependants[upstream].append(node_id)
+    waiting = {k: len(v) for k, v in deps.items()}
+    ready = deque(n.id for n in spec.nodes if not deps[n.id])
     order: list[str] = []
-    ready = [n.id for n in spec.nodes if not deps[n.id]]
-    remaining = {k: set(v) for k, v in deps.items()}
-    while ready:
-        current = ready.pop(0)
+    while ready:   # Kahn's algorithm over reverse edges: linear in nodes + wires
+        current = ready.popleft()
         order.append(current)
-        for node_id, needs in remaining.items():
-            if current in needs:
-                needs.discard(current)
-                if not needs and node_id not in order and node_id not in ready:
-                    ready.append(node_id)
+        for node_id in dependants[current]:
+            waiting[node_id] -= 1
+            if waiting[node_id] == 0:
+                ready.append(node_id)
     if len(order) != len(spec.nodes):
         cycle = _find_cycle({k: v for k, v in deps.items() if k not in order})
         raise GraphError(f"cycle in the graph: {' -> '.join(cycle)}; break it, or declare the feedback "

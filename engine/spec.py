@@ -47,8 +47,13 @@ class GraphSpec:
     mode: str = "offline"
     file: str | None = None
 
+    _index: dict | None = field(default=None, init=False, repr=False, compare=False)
+
     def node(self, node_id: str) -> NodeSpec | None:
-        return next((n for n in self.nodes if n.id == node_id), None)
+        """The node called `node_id`, or None; a dict lookup (validation asks once per wire)."""
+        if self._index is None or len(self._index) != len(self.nodes):
+            self._index = {n.id: n for n in self.nodes}
+        return self._index.get(node_id)
 
 
 def load_spec(path: str | Path) -> GraphSpec:
