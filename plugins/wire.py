@@ -148,6 +148,23 @@ def encode_payload(value: Any, jpeg_quality: int = 0) -> tuple[str, Any]:
     return "Any", _generic(value)
 
 
+def _names(obj: Any) -> tuple[str, ...]:
+    """Coefficient or shape names from a peer: a list of distinct strings, checked at the source."""
+    if not isinstance(obj, list) or not all(isinstance(n, str) for n in obj):
+        raise WireError(f"names: expected a list of strings, found {type(obj).__name__}")
+    if len(set(obj)) != len(obj):
+        raise WireError("names: a name appears twice")
+    return tuple(obj)
+
+
+def _finite(values: np.ndarray) -> np.ndarray:
+    """float32 values from a peer; NaN or inf is refused here rather than forwarded to a receiver."""
+    values = np.asarray(values, np.float32)
+    if not np.isfinite(values).all():
+        raise WireError(f"values: {int((~np.isfinite(values)).sum())} NaN or infinite")
+    return values
+
+
 def _size(obj: Any) -> tuple[int, int]:
     if not isinstance(obj, list) or len(obj) != 2:
         raise WireError("image_size: expected [w, h]")
@@ -159,7 +176,7 @@ def decode_payload(type_name: str, payload: Any) -> Any:
     try:
         if type_name == "Weights":
             gaze = payload.get("gaze")
-            return Weights(tuple(payload["names"]), unpack_array(payload["values"], "values").astype(np.float32),
+            return Weights(_names(payload["names"]), _finite(unpack_array(payload["values"], "values")),
                            bool(payload.get("face", True)), {}, _unpose(payload.get("pose")),
                            None if gaze is None else Gaze(*(float(v) for v in gaze)))
         if type_name == "Frame":
@@ -184,7 +201,7 @@ def decode_payload(type_name: str, payload: Any) -> Any:
         if type_name == "Expression":
             faces = []
             for f in payload["faces"]:
-                faces.append(FaceExpression(tuple(f["names"]), unpack_array(f["values"]), _unpose(f.get("pose")),
+                faces.append(FaceExpression(_names(f["names"]), _finite(unpack_array(f["values"])), _unpose(f.get("pose")),
                                             int(f["track_id"]), _ungeneric(f.get("meta") or {})))
             size = payload.get("image_size")
             return Expression(tuple(faces), str(payload.get("regressor", "")),

@@ -87,6 +87,24 @@ def test_plain_values_and_arrays():
     np.testing.assert_array_equal(back["a"], value["a"])
 
 
+def _weights_message(names, values) -> bytes:
+    return msgpack.packb({"v": 1, "kind": "packet", "seq": 1, "t": 0.0, "source": "s", "type": "Weights",
+                          "payload": {"names": names, "values": {"dtype": "<f4", "shape": [len(values)],
+                                                                 "data": np.asarray(values, "<f4").tobytes()}}})
+
+
+@pytest.mark.parametrize("names, values, message", [
+    (["a", "b"], [0.5, float("nan")], "1 NaN or infinite"),
+    (["a", "b"], [float("inf"), 0.0], "1 NaN or infinite"),
+    ([1, 2], [0.0, 0.0], "expected a list of strings"),
+    (["a", "a"], [0.0, 0.0], "appears twice"),
+    ("ab", [0.0, 0.0], "expected a list of strings"),
+])
+def test_peer_values_are_validated_at_the_source(names, values, message):
+    with pytest.raises(WireError, match=message):
+        decode_message(_weights_message(names, values))
+
+
 @pytest.mark.parametrize("data", [
     b"\xc1garbage",
     msgpack.packb({"v": 2, "kind": "packet"}),
