@@ -33,7 +33,9 @@ class ZmqSource(Source):
         conflate=Field(bool, False, "keep only the newest message (live)"),
         hwm=Field(int, 1000, "receive high-water mark", min=1),
         max_bytes=Field(int, 64 * 1024 * 1024, "larger messages are dropped and counted", min=64),
-        stop_on_end=Field(bool, True, "stop when the sender says it closed"),
+        stop_on_end=Field((bool, str), "auto", "stop when the sender says it closed: true, false, or auto (true in "
+                          "offline graphs; false in live ones, where any peer's end message would stop the show)",
+                          choices=[True, False, "auto"]),
     )
 
     @classmethod
@@ -57,6 +59,7 @@ class ZmqSource(Source):
         self.socket.setsockopt(zmq.SUBSCRIBE, b"")
         attach(self.socket, cfg.endpoint, cfg.bind)
         self.received = 0
+        self._stop_on_end = cfg.stop_on_end is True or (cfg.stop_on_end == "auto" and ctx.mode != "live")
 
     def _decode(self, data: bytes):
         """The message, or None after counting why it was dropped."""
@@ -82,7 +85,7 @@ class ZmqSource(Source):
             if message is None:
                 continue
             if message["kind"] == "end":
-                if self.config.stop_on_end:
+                if self._stop_on_end:
                     log.info("node '%s': sender '%s' ended after %d packets received", self.id,
                              message.get("source"), self.received)
                     return

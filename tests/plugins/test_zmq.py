@@ -269,3 +269,23 @@ def test_endpoint_check_refuses_malformed_endpoints(endpoint):
     with pytest.raises(ConfigError):
         check_endpoint(endpoint)
     check_endpoint("tcp://127.0.0.1:5555")   # the default passes
+
+
+def test_a_live_receiver_is_not_stopped_by_a_peers_end_message():
+    """A spoofed {kind: end} must not end a live show; offline (or stop_on_end: true) it still finishes a take."""
+    ctx = zmq.Context.instance()
+    pub = ctx.socket(zmq.XPUB)
+    port = pub.bind_to_random_port("tcp://127.0.0.1")
+    try:
+        nodes = [{"id": "rx", "type": "source.zmq", "config": {"endpoint": f"tcp://127.0.0.1:{port}"}}]
+        spec, bucket = collect_spec(nodes, "rx.out", mode="live")
+        running = Running(spec, bucket)
+        assert pub.poll(10000) and pub.recv() == b"\x01"
+        pub.send(encode_end("intruder"))
+        good = Weights(("a",), np.array([0.5], np.float32))
+        pub.send(encode_packet(good, 1, 1.0, "s"))
+        running.wait_for(lambda: len(running.packets) == 1)
+        assert running.thread.is_alive()                              # still receiving after the end message
+        assert running.stop().exit_code == 0
+    finally:
+        pub.close(0)
