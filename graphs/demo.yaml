@@ -11,4 +11,4 @@ nodes:
   - id: out
     type: sink.jsonl
     inputs: {in: stage.out}
-    config: {path: out/demo.jsonl}
+    config: {path: out/demo.jsonl, overwrite: true}   # a demo output: each run replaces it

@@ -17,4 +17,4 @@ nodes:
   - id: out
     type: sink.jsonl
     inputs: {in: expr.expression}
-    config: {path: out/expression.jsonl}
+    config: {path: out/expression.jsonl, overwrite: true}   # a demo output: each run replaces it

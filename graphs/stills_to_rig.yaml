@@ -27,4 +27,4 @@ nodes:
   - id: out
     type: sink.jsonl
     inputs: {in: rig.weights}
-    config: {path: out/rig_weights.jsonl}
+    config: {path: out/rig_weights.jsonl, overwrite: true}   # a demo output: each run replaces it

@@ -18,4 +18,4 @@ nodes:
   - id: out
     type: sink.jsonl
     inputs: {in: expr.expression}
-    config: {path: out/track.jsonl}
+    config: {path: out/track.jsonl, overwrite: true}   # a demo output: each run replaces it

@@ -22,15 +22,20 @@ class JsonlSink(Sink):
 
     type_name = "sink.jsonl"
     inputs = {"in": Input(doc="any packet")}
-    config_schema = Schema(path=Field(str, "-", "output file; '-' = standard output"))
+    config_schema = Schema(path=Field(str, "-", "output file; '-' = standard output"),
+                           overwrite=Field(bool, False, "replace an existing file (refused otherwise, as sink.csv)"))
 
     def open(self, ctx):
         super().open(ctx)
         if self.config.path == "-":
             self._file, self._owned = sys.stdout, False
         else:
+            mode = "w" if self.config.overwrite else "x"
             try:
-                self._file, self._owned = open(self.config.path, "w", encoding="utf-8"), True
+                self._file, self._owned = open(self.config.path, mode, encoding="utf-8"), True
+            except FileExistsError:
+                raise NodeError(f"config 'path': {self.config.path} exists; refusing to overwrite it "
+                                f"(set overwrite: true)") from None
             except OSError as exc:
                 raise NodeError(f"config 'path': cannot write {self.config.path}: {exc.strerror}") from None
         self._lines = 0

@@ -19,7 +19,7 @@ def run_into(sink: dict) -> object:
 
 @full
 def test_jsonl_to_a_full_disk_is_exit_1_with_a_true_count(caplog):
-    result = run_into({"type": "sink.jsonl", "config": {"path": "/dev/full"}, "port": {"in": None}})
+    result = run_into({"type": "sink.jsonl", "config": {"path": "/dev/full", "overwrite": True}, "port": {"in": None}})
     assert result.exit_code == 1
     assert "cannot write /dev/full" in result.message and "0 complete lines were written" in result.message
     assert "wrote" not in caplog.text                                   # no 'wrote 50 lines' for nothing
@@ -31,3 +31,15 @@ def test_csv_take_to_a_full_disk_is_exit_1(caplog):
                        "port": {"weights": None}})
     assert result.exit_code == 1 and "cannot write /dev/full" in result.message and "take stops" in result.message
     assert "wrote" not in caplog.text
+
+
+def test_jsonl_refuses_to_overwrite_an_existing_file_unless_told(tmp_path):
+    path = tmp_path / "take.jsonl"
+    path.write_text("precious\n")
+    from facegraph.engine.runtime import StartError
+
+    with pytest.raises(StartError, match="exists; refusing to overwrite it"):   # before anything runs
+        run_into({"type": "sink.jsonl", "config": {"path": str(path)}, "port": {"in": None}})
+    assert path.read_text() == "precious\n"
+    result = run_into({"type": "sink.jsonl", "config": {"path": str(path), "overwrite": True}, "port": {"in": None}})
+    assert result.exit_code == 0 and len(path.read_text().splitlines()) == 50
