@@ -21,6 +21,7 @@ import numpy as np
 
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
+from facegraph.plugins.rigs.tracker_check import shape_responses
 
 HERE = Path(__file__).resolve().parent
 
@@ -69,23 +70,8 @@ def main(argv: list[str] | None = None) -> int:
               "neutral_detected": neutral is not None, "shapes": {}}
     if neutral is not None:
         report["neutral_top"] = {names[i]: round(float(neutral[i]), 3) for i in np.argsort(-neutral)[:6]}
-    responding = 0
-    for i, shape in enumerate(rig.shapes):
-        w = np.zeros(len(rig.names), np.float32)
-        w[i] = 1.0
-        scores = track(w)
-        entry: dict = {"detected": scores is not None}
-        if scores is not None and neutral is not None:
-            delta = scores - neutral
-            top = np.argsort(-np.abs(delta))[:3]
-            entry["top"] = {names[k]: round(float(delta[k]), 3) for k in top}
-            expected = shape.arkit or ((shape.name,) if shape.name in names else ())   # an ARKit-named rig
-            hint = {a: round(float(delta[names.index(a)]), 3) for a in expected if a in names}
-            entry["hint"] = hint
-            entry["responds"] = bool(hint) and max(hint.values()) > 0.1
-            entry["max_change"] = round(float(np.abs(delta).max()), 3)
-            responding += entry["responds"]
-        report["shapes"][shape.name] = entry
+    report["shapes"] = shape_responses(rig, track, names, neutral)
+    responding = sum(bool(entry.get("responds")) for entry in report["shapes"].values())
     report["shapes_responding_to_hint"] = responding
     text = json.dumps(report, indent=1)
     if args.json:

@@ -25,6 +25,7 @@ import numpy as np
 
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
+from facegraph.plugins.rigs.tracker_check import shape_responses
 from facegraph.plugins.training.sampling import sample_weights
 
 HERE = Path(__file__).resolve().parent
@@ -84,21 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     report["neutral_detected"] = neutral is not None
     if neutral is not None:
         report["neutral_top"] = {names[i]: round(float(neutral[i]), 3) for i in np.argsort(-neutral)[:6]}
-    shapes, read = {}, []
-    for i, shape in enumerate(rig.shapes):
-        w = np.zeros(len(rig.names), np.float32)
-        w[i] = 1.0
-        scores = track(w)
-        entry: dict = {"detected": scores is not None}
-        if scores is not None and neutral is not None:
-            delta = scores - neutral
-            entry["top"] = {names[k]: round(float(delta[k]), 3) for k in np.argsort(-np.abs(delta))[:3]}
-            entry["hint"] = {a: round(float(delta[names.index(a)]), 3) for a in shape.arkit if a in names}
-            entry["responds"] = bool(entry["hint"]) and max(entry["hint"].values()) > 0.1
-            entry["max_change"] = round(float(np.abs(delta).max()), 3)
-            if entry["responds"]:
-                read.append(shape.name)
-        shapes[shape.name] = entry
+    shapes = shape_responses(rig, track, names, neutral)
+    read = [name for name, entry in shapes.items() if entry.get("responds")]
     report["shapes_read"] = read
     report["shapes_not_read"] = [s for s in rig.names if s not in read]
     report["shapes_not_read_but_seen"] = {s: shapes[s]["top"] for s in report["shapes_not_read"]
