@@ -11,6 +11,7 @@ import pluggy
 from . import hookspecs
 from .errors import FacegraphError, did_you_mean
 from .node import Node
+from .regressor import Regressor, regressor_node
 
 # Built-in node modules; registered exactly like third-party plugins.
 BUILTIN_PLUGINS: tuple[str, ...] = (
@@ -87,8 +88,6 @@ class Registry:
 
     def add_regressor(self, regressor_cls: type, plugin: str) -> None:
         """A stage-1 regressor: its node `regressor.<name>` and its `rig train --regressor` entry."""
-        from facegraph.plugins.face.regressor import Regressor, regressor_node
-
         if not (isinstance(regressor_cls, type) and issubclass(regressor_cls, Regressor)):
             raise PluginError(f"plugin '{plugin}': facegraph_regressors returned {regressor_cls!r}, "
                               "expected Regressor subclasses")

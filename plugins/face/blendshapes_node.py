@@ -13,7 +13,7 @@ from .blendshapes import NAMES, SET_NAME, Blendshapes
 from .common import backend_field, model_field, threads_field
 from .geometry import parse_canonical_face
 from .pose import PoseSolver, euler_degrees
-from .regressor import VIDEO, FaceInput, Regressor
+from facegraph.engine.regressor import VIDEO, FaceInput, Regressor
 
 
 def pose_from_matrix(matrix: np.ndarray) -> tuple[Pose, float]:

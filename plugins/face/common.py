@@ -6,7 +6,7 @@ from facegraph.engine import Field
 
 from .bundle import BACKENDS
 
-LANDMARK_SET = "mediapipe.478"
+from facegraph.engine.ports import LANDMARK_SET  # noqa: F401  (the face nodes import it from here)
 
 
 def model_field() -> Field:

@@ -23,7 +23,7 @@ from facegraph.engine.inference import load_model
 
 from .common import check_onnx_model, threads_field
 from .crops import check_frame, to_rgb_tensor
-from .regressor import VIDEO, FaceInput, Regressor
+from facegraph.engine.regressor import VIDEO, FaceInput, Regressor
 
 SET_NAME = "deep3d.exp64"
 NAMES = tuple(f"exp_{i:02d}" for i in range(64))

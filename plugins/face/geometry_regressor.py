@@ -39,7 +39,7 @@ from .blendshapes import Blendshapes
 from .blendshapes_node import HeadPose
 from .common import backend_field, model_field, threads_field
 from .neutral import NeutralEstimate, generic_neutral
-from .regressor import VIDEO, FaceInput, Regressor
+from facegraph.engine.regressor import VIDEO, FaceInput, Regressor
 
 log = logging.getLogger("facegraph")
 

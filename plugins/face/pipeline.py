@@ -2,7 +2,7 @@
 
     tracker = FaceLandmarker(threads=1, tracking=True)     # model from the store
     faces = tracker.process(frame_bgr)                     # [FaceResult], one per face
-    # any stage 1 on top, the very object its graph node runs (plugins/face/regressor.py):
+    # any stage 1 on top, the very object its graph node runs (engine/regressor.py):
     geometry = GeometryRegressor(GeometryRegressor.config(neutral_image="me.png"), "video")
     faces = FaceLandmarker(regressor=geometry).process(frame_bgr)    # faces[0].expression
 
@@ -26,7 +26,7 @@ from .crops import check_frame
 from .facemesh import FaceMesh, FaceTracker
 from .geometry import parse_canonical_face
 from .pose import PoseSolver
-from .regressor import FaceInput, Regressor
+from facegraph.engine.regressor import FaceInput, Regressor
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from facegraph.engine.face_values import FaceLandmarks, Landmarks
 from facegraph.engine.testing import TESTING_TYPES, CollectSink
 from facegraph.plugins.face.alignment import STABLE_POINTS, CanonicalFrame, similarity
 from facegraph.plugins.face.geometry_regressor import OFFSET_NAMES, SET_NAME, WITH_SCORES, GeometryRegressor
-from facegraph.plugins.face.regressor import FaceInput
+from facegraph.engine.regressor import FaceInput
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
 from tests.plugins.face_support import model_ready, portrait

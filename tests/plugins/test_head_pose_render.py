@@ -81,7 +81,7 @@ def test_gaze_from_iris_offsets_agrees_with_the_eye_look_scores_on_a_rig_looking
     from facegraph.plugins.face.blendshapes import NAMES
     from facegraph.plugins.face.geometry_regressor import GeometryRegressor
     from facegraph.plugins.face.pipeline import FaceLandmarker
-    from facegraph.plugins.face.regressor import FaceInput
+    from facegraph.engine.regressor import FaceInput
     from facegraph.plugins.mappers.gaze import GazeReader
 
     rig = load_rig(FACS50)

@@ -10,7 +10,7 @@ import numpy as np
 from facegraph.engine import Field, Schema
 from facegraph.engine.face_values import FaceExpression
 from facegraph.engine.hookspecs import hookimpl
-from facegraph.plugins.face.regressor import FaceInput, Regressor
+from facegraph.engine.regressor import FaceInput, Regressor
 
 NAMES = ("lipGap", "mouthWidth", "cornerLift")
 
