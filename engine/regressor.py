@@ -3,7 +3,8 @@
     regressor = BlendshapesRegressor(BlendshapesRegressor.config())   # config: the node's schema
     face = regressor.run(FaceInput(frame, landmarks=points_px))       # -> FaceExpression
 
-A regressor class declares what it reads (`needs`: landmarks, frame, faces), its coefficient
+It lives in the engine (an extension point, like Node), so the registry imports nothing from
+plugins/. A regressor class declares what it reads (`needs`: landmarks, frame, faces), its coefficient
 set and names, and its config schema; `regressor_node(cls)` makes the graph node
 `regressor.<name>` from it, and `stage1.Stage1` runs the same object on training renders.
 Register a third-party regressor with the `facegraph_regressors` hook: it then appears as a
@@ -20,11 +21,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from facegraph.engine import Input, Node, Output, Schema
-from facegraph.engine.face_values import Expression, Face, FaceExpression, FaceLandmarks
-from facegraph.engine.ports import EXPRESSION, FACES, FRAME, LANDMARKS
-
-from .common import LANDMARK_SET
+from .config import Schema
+from .face_values import Expression, Face, FaceExpression, FaceLandmarks
+from .node import Input, Node, Output
+from .ports import EXPRESSION, FACES, FRAME, LANDMARK_SET, LANDMARKS
 
 NEEDS = ("frame", "landmarks", "faces")
 IMAGE, VIDEO = "image", "video"
