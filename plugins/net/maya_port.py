@@ -17,6 +17,7 @@ from collections.abc import Iterable
 
 SENTINEL = "fg:ok"
 REPLY_END = b"\n\x00"
+MAX_REPLY = 1024 * 1024   # a reply is a short str(result); a peer that never sends the NUL must not grow memory
 MAX_NAME = 128
 
 # A DAG path or node name with optional namespaces: |grp|ns:node, blendShape1, ns:face_bs.
@@ -118,6 +119,9 @@ class CommandPort:
                 if not chunk:
                     raise MayaUnavailable("Maya closed the connection")
                 self._buffer += chunk
+                if len(self._buffer) > MAX_REPLY and b"\x00" not in self._buffer:
+                    raise MayaUnavailable(f"a reply of over {MAX_REPLY:,} bytes without its NUL terminator: "
+                                          "not Maya's command port?")
         except MayaUnavailable:
             self.close()
             raise

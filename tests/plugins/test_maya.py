@@ -172,3 +172,35 @@ def deadline_wait(condition, timeout=20.0):
     while not condition():
         assert time.monotonic() < deadline, "condition not reached"
         time.sleep(0.005)
+
+
+def test_a_peer_that_never_ends_its_reply_is_cut_off_not_buffered_forever():
+    """A 'Maya' that answers with bytes but no NUL terminator: one clear error, the buffer bounded."""
+    import socket
+    import threading
+
+    from facegraph.plugins.net.maya_port import MAX_REPLY, CommandPort, MayaUnavailable
+
+    server = socket.create_server(("127.0.0.1", 0))
+    sent = []
+
+    def babble():
+        conn, _ = server.accept()
+        conn.recv(4096)
+        try:
+            while sum(sent) < 8 * MAX_REPLY:        # far more than the limit, never a NUL
+                conn.sendall(b"x" * 65536)
+                sent.append(65536)
+        except OSError:
+            pass                                     # the client gave up: what we want
+        conn.close()
+
+    thread = threading.Thread(target=babble, daemon=True)
+    thread.start()
+    port = CommandPort("127.0.0.1", server.getsockname()[1], reply_timeout=10)
+    port.connect()
+    with pytest.raises(MayaUnavailable, match="without its NUL terminator"):
+        port.execute("cmds.ls()")
+    assert not port.connected and port._buffer == b""
+    thread.join(10)
+    server.close()
