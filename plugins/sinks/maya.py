@@ -6,6 +6,7 @@ import logging
 import time
 
 from facegraph.engine import ConfigError, Field, Input, Schema, Sink
+from facegraph.engine.errors import FatalNodeError
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
 from facegraph.plugins.sinks.head import usable_pose
@@ -17,6 +18,9 @@ log = logging.getLogger("facegraph")
 
 class MayaError(RuntimeError):
     """Maya ran a command and answered with an error text."""
+
+
+MAX_SENDS = 3   # offline: attempts at one frame on connections that open but never answer
 
 
 class MayaSink(Sink):
@@ -138,6 +142,7 @@ class MayaSink(Sink):
     def process(self, packets):
         packet = packets["weights"]
         commands = self.commands(packet.value, packet.seq)
+        failed_sends = 0
         while True:
             if not self.port.connected:
                 if self.live:
@@ -157,6 +162,11 @@ class MayaSink(Sink):
                 if self.live:
                     self.dropped += 1
                     raise
+                failed_sends += 1
+                if failed_sends >= MAX_SENDS:   # it connects but does not answer: resending forever helps no one
+                    raise FatalNodeError(f"Maya accepted {MAX_SENDS} connections but did not answer frame "
+                                         f"{packet.seq} within reply_timeout {self.config.reply_timeout} s "
+                                         f"({exc}); raise reply_timeout if Maya is busy") from None
                 # offline: resend the whole frame after reconnecting (setAttr/setKeyframe are idempotent)
 
     def close(self):

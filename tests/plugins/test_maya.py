@@ -166,6 +166,16 @@ def test_busy_maya_reply_timeout_reconnects(maya):
     assert result.exit_code == 0 and result.stats.nodes["maya"].errors >= 1
 
 
+def test_offline_a_maya_that_never_answers_in_time_ends_the_run_after_three_tries(maya, caplog):
+    """It accepts connections but replies later than reply_timeout: no endless resend loop, one clear error."""
+    maya.reply_delay = 0.6
+    with caplog.at_level(logging.WARNING, logger="facegraph"):
+        result = maya_graph([w([0.5, 0.5]), w([0.6, 0.6])], mode="offline", port=maya.port, reply_timeout=0.2).run()
+    assert result.exit_code == 1
+    assert "did not answer frame 0 within reply_timeout 0.2 s" in result.message
+    assert maya.connections <= 4                                  # the first connection and at most 3 more
+
+
 def deadline_wait(condition, timeout=20.0):
     import time
     deadline = time.monotonic() + timeout
