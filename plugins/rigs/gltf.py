@@ -54,6 +54,8 @@ class _Reader:
             self.doc = json.loads(data.decode("utf-8"))
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             self.fail(f"not valid glTF JSON: {exc}")
+        except RecursionError:   # 100,000 nested brackets: Python's json recurses
+            self.fail("not valid glTF JSON: nested too deep")
         if not isinstance(self.doc, dict):
             self.fail("not valid glTF JSON: expected an object at the top")
         version = str(self.doc.get("asset", {}).get("version", ""))
@@ -125,6 +127,10 @@ class _Reader:
     def _view(self, index: int, offset: int, dtype, count: int, ncomp: int, where: str) -> np.ndarray:
         view = self.item("bufferViews", index)
         data = self.buffer(view.get("buffer", -1))
+        for key, value in (("byteOffset", view.get("byteOffset", 0)), ("byteLength", view.get("byteLength", 0)),
+                           ("byteStride", view.get("byteStride") or 0), ("accessor byteOffset", offset)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                self.fail(f"{where}: bufferViews[{index}] {key} must be a non-negative integer, found {value!r}")
         start = view.get("byteOffset", 0) + offset
         item_size = np.dtype(dtype).itemsize * ncomp
         stride = view.get("byteStride") or item_size

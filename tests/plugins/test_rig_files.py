@@ -83,6 +83,8 @@ def _corrupt(tmp_path, edit):
     (lambda d: d["meshes"][0]["primitives"][0].update(indices=9), r"reference to accessors\[9\], but the file has"),
     (lambda d: d["asset"].update(version="1.0"), r"'asset.version': expected 2.0, found 1.0"),
     (lambda d: d["meshes"][0]["primitives"][0].update(mode=1), r"mode 1; only triangles"),
+    (lambda d: d["bufferViews"][0].update(byteOffset=-8), r"byteOffset must be a non-negative integer, found -8"),
+    (lambda d: d["accessors"][0].update(byteOffset=-4), r"accessor byteOffset must be a non-negative integer"),
 ])
 def test_malformed_gltf_is_one_clear_line(tmp_path, edit, message):
     rig = _corrupt(tmp_path, edit)
@@ -95,6 +97,9 @@ def test_gltf_that_is_not_json(tmp_path):
     write_gltf_rig(tmp_path)
     (tmp_path / "quad.gltf").write_text("{not json")
     with pytest.raises(RigError, match=r"quad.gltf: not valid glTF JSON"):
+        load_rig(tmp_path / "rig.yaml").geometry()
+    (tmp_path / "quad.gltf").write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(RigError, match=r"quad.gltf: not valid glTF JSON: nested too deep"):
         load_rig(tmp_path / "rig.yaml").geometry()
 
 
