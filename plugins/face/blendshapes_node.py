@@ -1,4 +1,4 @@
-"""regressor.blendshapes: the default stage 1, 52 blendshape scores and head pose from landmarks."""
+"""regressor.blendshapes: the 52-score stage 1 (MediaPipe's blendshapes) and head pose from landmarks."""
 
 from __future__ import annotations
 
