@@ -150,7 +150,8 @@ class Renderer:
                                             if k in options})
 
     def vertex_normals(self, vertices: np.ndarray) -> np.ndarray:
-        """Area-weighted vertex normals (unit length)."""
+        """Area-weighted vertex normals (unit length), in numpy: the reference raster.vertex_normals
+        (what rendering uses) is tested against, bit for bit."""
         tris = self.geometry.triangles
         v0, v1, v2 = vertices[tris[:, 0]], vertices[tris[:, 1]], vertices[tris[:, 2]]
         face_n = np.cross(v1 - v0, v2 - v0)

@@ -128,17 +128,22 @@ def w(names=("jawOpen",), values=(0.5,), face=True, pose_=None, gaze=None):
     return Weights(tuple(names), np.asarray(values, np.float32), face, {}, pose_, gaze)
 
 
+def list_graph(items: list, sink_config: dict, fps: float = 60) -> Running:
+    """A live graph: testing.list of `items` at `fps` -> sink.ifacialmocap with `sink_config`, running."""
+    spec, bucket = collect_spec([{"id": "src", "type": "testing.list",
+                                  "config": {"items": items, "type": "Weights", "fps": fps}}], "src.out",
+                                mode="live")
+    spec["nodes"].append({"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "src.out"},
+                          "config": sink_config})
+    return Running(spec, bucket)
+
+
 def stream(item, request: bytes = REQUEST, separator="-", expect: int = 1, **config):
     """A live graph sending `item` at 60 fps; the fake receiver requests, then reads `expect` frames
     (0: checks that nothing comes for half a second). Returns (frames, RunResult)."""
     phone = free_port()
     receiver = FakeReceiver(phone)
-    spec, bucket = collect_spec([{"id": "src", "type": "testing.list",
-                                  "config": {"items": [item] * 600, "type": "Weights", "fps": 60}}], "src.out",
-                                mode="live")
-    spec["nodes"].append({"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "src.out"},
-                          "config": {"port": phone, "reply_port": receiver.port, **config}})
-    running = Running(spec, bucket)
+    running = list_graph([item] * 600, {"port": phone, "reply_port": receiver.port, **config}, fps=60)
     frames = []
     try:
         running.wait_for(lambda: len(running.packets) >= 3)
@@ -196,13 +201,8 @@ def test_no_face_or_a_nan_sends_nothing(item):
 def test_malformed_requests_are_logged_once_and_ignored(caplog):
     phone = free_port()
     receiver = FakeReceiver(phone)
-    spec, bucket = collect_spec([{"id": "src", "type": "testing.list",
-                                  "config": {"items": [w()] * 600, "type": "Weights", "fps": 60}}], "src.out",
-                                mode="live")
-    spec["nodes"].append({"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "src.out"},
-                          "config": {"port": phone, "reply_port": receiver.port}})
     with caplog.at_level(logging.WARNING, logger="facegraph"):
-        running = Running(spec, bucket)
+        running = list_graph([w()] * 600, {"port": phone, "reply_port": receiver.port})
         try:
             running.wait_for(lambda: len(running.packets) >= 3)
             for junk in (b"hello", b"\xff\xfe", REQUEST + b"x", b""):
@@ -243,12 +243,7 @@ def test_rate_limits_the_frames_sent():
     phone = free_port()
     receiver = FakeReceiver(phone)
     items = [Packet(w(), i, 10.0 + i / 120, "s") for i in range(240)]   # 120 fps for 2 s of stamps
-    spec, bucket = collect_spec([{"id": "src", "type": "testing.list",
-                                  "config": {"items": items, "type": "Weights", "fps": 120}}], "src.out",
-                                mode="live")
-    spec["nodes"].append({"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "src.out"},
-                          "config": {"port": phone, "reply_port": receiver.port, "rate": 30}})
-    running = Running(spec, bucket)
+    running = list_graph(items, {"port": phone, "reply_port": receiver.port, "rate": 30}, fps=120)
     try:
         running.wait_for(lambda: len(running.packets) >= 2)
         receiver.request()
@@ -304,13 +299,8 @@ def test_port_in_use_is_one_line():
 def test_a_request_for_our_own_address_is_refused_with_a_warning(caplog):
     phone = free_port()
     asker = FakeReceiver(phone)
-    spec, bucket = collect_spec([{"id": "src", "type": "testing.list",
-                                  "config": {"items": [w()] * 600, "type": "Weights", "fps": 60}}], "src.out",
-                                mode="live")
-    spec["nodes"].append({"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "src.out"},
-                          "config": {"port": phone, "reply_port": phone}})   # 127.0.0.1:phone is the sink itself
     with caplog.at_level(logging.WARNING, logger="facegraph"):
-        running = Running(spec, bucket)
+        running = list_graph([w()] * 600, {"port": phone, "reply_port": phone})   # 127.0.0.1:phone is the sink itself
         try:
             running.wait_for(lambda: len(running.packets) >= 3)
             asker.request()
