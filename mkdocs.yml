@@ -17,6 +17,7 @@ nav:
   - Renderer: renderer.md
   - Training: training.md
   - Models: models.md
+  - Security: security.md
   - Python API: api.md
   - Plugins: plugins.md
   - Benchmarks: benchmarks.md

@@ -13,6 +13,7 @@ from .errors import FacegraphError, GraphError, GraphErrors
 from .graph import load_graph
 from .registry import load_registry
 from . import cli_devices
+from . import cli_keys
 from . import cli_models
 from . import cli_rig
 
@@ -51,6 +52,7 @@ def _parser() -> argparse.ArgumentParser:
     describe = sub.add_parser("describe", help="show a node type's ports and config")
     describe.add_argument("type", metavar="TYPE")
     cli_devices.add_parser(sub)
+    cli_keys.add_parser(sub)
     cli_models.add_parser(sub)
     cli_rig.add_parser(sub)
     return parser
@@ -125,7 +127,7 @@ def _cmd_describe(args) -> int:
 
 
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "nodes": _cmd_nodes, "describe": _cmd_describe,
-            "devices": cli_devices.run, "models": cli_models.run, "rig": cli_rig.run}
+            "devices": cli_devices.run, "keys": cli_keys.run, "models": cli_models.run, "rig": cli_rig.run}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -21,3 +21,9 @@ def platform_dir(kind: str) -> Path:
     else:
         base = Path(os.environ.get("XDG_DATA_HOME") or home / ".local" / "share")
     return base / "facegraph"
+
+
+def data_dir() -> Path:
+    """facegraph's per-user data folder: $FACEGRAPH_DATA_DIR when set, else platform_dir("data")."""
+    override = os.environ.get("FACEGRAPH_DATA_DIR")
+    return Path(override) if override else platform_dir("data")

@@ -8,7 +8,8 @@ import zmq
 
 from facegraph.engine import Field, Input, Schema, Sink
 from facegraph.engine.hookspecs import hookimpl
-from facegraph.plugins.net.zmq_endpoint import attach, check_endpoint
+from facegraph.plugins.net import zmq_curve
+from facegraph.plugins.net.zmq_endpoint import attach, check_endpoint, warn_if_exposed
 from facegraph.plugins.wire import encode_end, encode_packet
 
 log = logging.getLogger("facegraph")
@@ -20,7 +21,8 @@ class ZmqSink(Sink):
     Encodes Weights, frames (raw, or JPEG with `jpeg_quality` > 0), Faces, Landmarks,
     Expression and plain values. PUB drops for slow subscribers beyond `hwm` (ZeroMQ's
     rule); `wait_subscribers` holds the first packet until that many subscribers joined,
-    so nothing is lost to ZeroMQ's slow-joiner gap. On close an `end` message is sent.
+    so nothing is lost to ZeroMQ's slow-joiner gap. On close an `end` message is sent. With
+    `curve_key` only the listed peers can subscribe, and the link is encrypted (docs/security.md).
     """
 
     type_name = "sink.zmq"
@@ -33,11 +35,13 @@ class ZmqSink(Sink):
         jpeg_quality=Field(int, 0, "JPEG-compress frames at this quality; 0 = raw pixels", min=0, max=100),
         wait_subscribers=Field(int, 0, "before the first packet, wait for this many subscribers", min=0),
         linger=Field(float, 1.0, "seconds to keep sending queued messages at close", min=0),
+        **zmq_curve.FIELDS,
     )
 
     @classmethod
     def check_config(cls, config) -> None:
         check_endpoint(config.endpoint)
+        zmq_curve.check_config(config)
 
     def open(self, ctx):
         super().open(ctx)
@@ -48,7 +52,13 @@ class ZmqSink(Sink):
         self.socket.setsockopt(zmq.LINGER, int(cfg.linger * 1000))
         if cfg.conflate:
             self.socket.setsockopt(zmq.CONFLATE, 1)
-        attach(self.socket, cfg.endpoint, cfg.bind)
+        self._domain = zmq_curve.secure(self.socket, cfg, self.id)
+        try:
+            attach(self.socket, cfg.endpoint, cfg.bind)
+        except Exception:
+            zmq_curve.release(self._domain)
+            raise
+        warn_if_exposed(self.id, cfg.endpoint, cfg.bind, bool(cfg.curve_key))
         self.subscribers = 0
         self.sent = 0
 
@@ -82,6 +92,7 @@ class ZmqSink(Sink):
         except zmq.ZMQError:
             pass  # queue full: receivers will not see the end marker
         socket.close()
+        zmq_curve.release(getattr(self, "_domain", None))
         log.info("sink '%s': sent %d packets to %s", self.id, self.sent, self.config.endpoint)
 
 
