@@ -34,6 +34,11 @@ class LatencyRecorder:
         """The kept samples (seconds), at most `capacity` of the most recent, in no particular order."""
         return self._samples[:min(self.count, self._capacity)].copy()
 
+    def recent(self, n: int) -> np.ndarray:
+        """The newest min(n, kept) samples (seconds), oldest first: a window's percentiles (benchmarks/soak.py)."""
+        n = min(n, self.count, self._capacity)
+        return np.roll(self._samples, -self._next)[self._capacity - n:] if n else np.zeros(0)
+
     def summary_ms(self) -> dict[str, float] | None:
         """p50/p95/max in milliseconds, or None before any sample."""
         if not self.count:
