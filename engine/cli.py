@@ -12,6 +12,7 @@ from importlib import metadata
 from .errors import FacegraphError, GraphError, GraphErrors
 from .graph import load_graph
 from .registry import load_registry
+from . import cli_batch
 from . import cli_devices
 from . import cli_keys
 from . import cli_models
@@ -51,6 +52,7 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("nodes", help="list node types")
     describe = sub.add_parser("describe", help="show a node type's ports and config")
     describe.add_argument("type", metavar="TYPE")
+    cli_batch.add_parser(sub)
     cli_devices.add_parser(sub)
     cli_keys.add_parser(sub)
     cli_models.add_parser(sub)
@@ -127,6 +129,7 @@ def _cmd_describe(args) -> int:
 
 
 COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "nodes": _cmd_nodes, "describe": _cmd_describe,
+            "batch": cli_batch.run,
             "devices": cli_devices.run, "keys": cli_keys.run, "models": cli_models.run, "rig": cli_rig.run}
 
 

@@ -44,7 +44,10 @@ class Field:
     """One config key: `kind` is bool/int/float/str/list/dict, or a tuple of them (e.g. (int, str)).
 
     `items` types list elements; `choices`, `min`, `max` bound values;
-    `check` is an extra validator returning an error message or None.
+    `check` is an extra validator returning an error message or None. `file` is "read" or
+    "write" for a field that names a file the node reads or writes: `facegraph batch` points a
+    source's read field at each input and the write fields at per-input outputs, and ships the
+    other read files to Ray workers (engine/batch_plan.py).
     """
 
     kind: type | tuple[type, ...]
@@ -55,6 +58,7 @@ class Field:
     choices: Sequence[Any] | None = None
     items: type | tuple[type, ...] | None = None
     check: Callable[[Any], str | None] | None = None
+    file: str | None = None
 
     @property
     def required(self) -> bool:

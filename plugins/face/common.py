@@ -11,7 +11,7 @@ from facegraph.engine.ports import LANDMARK_SET  # noqa: F401  (the face nodes i
 
 def model_field() -> Field:
     return Field(str, "", "path of a face_landmarker.task bundle; empty = the model store's "
-                          "mediapipe-face-landmarker (installed on first use)")
+                          "mediapipe-face-landmarker (installed on first use)", file="read")
 
 
 def threads_field(default: int = 1) -> Field:

@@ -20,7 +20,7 @@ class LinearMapper(FileMapper):
     type_name = "mapper.linear"
     path_key = "path"
     config_schema = Schema(
-        path=Field(str, doc="the .json or .npz file (relative to the working directory)"),
+        path=Field(str, doc="the .json or .npz file (relative to the working directory)", file="read"),
         face=FACE_FIELD,
         clamp=Field(bool, True, "clamp outputs to [0, 1]"),
         **CONTROL_FIELDS,

@@ -21,7 +21,7 @@ class MlpMapper(FileMapper):
     type_name = "mapper.mlp"
     path_key = "model"
     config_schema = Schema(
-        model=Field(str, doc="path of the ONNX mapper file (relative to the working directory)"),
+        model=Field(str, doc="path of the ONNX mapper file (relative to the working directory)", file="read"),
         face=FACE_FIELD,
         backend=Field(str, "auto", "numpy (from the initializers), onnxruntime (1 thread), or auto",
                       choices=("auto", "numpy", "onnxruntime")),

@@ -61,7 +61,7 @@ class CsvSink(Sink):
     type_name = "sink.csv"
     inputs = {"weights": Input(WEIGHTS, "the weights to record")}
     config_schema = Schema(
-        path=Field(str, doc="take file to write (its folder is created)"),
+        path=Field(str, doc="take file to write (its folder is created)", file="write"),
         format=Field(str, "plain", "plain or livelinkface", choices=("plain", "livelinkface")),
         overwrite=Field(bool, False, "replace an existing file"),
         flush_interval=Field(float, 1.0, "seconds between flushes to disk", min=0),

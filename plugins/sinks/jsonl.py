@@ -22,7 +22,7 @@ class JsonlSink(Sink):
 
     type_name = "sink.jsonl"
     inputs = {"in": Input(doc="any packet")}
-    config_schema = Schema(path=Field(str, "-", "output file; '-' = standard output"),
+    config_schema = Schema(path=Field(str, "-", "output file; '-' = standard output", file="write"),
                            overwrite=Field(bool, False, "replace an existing file (refused otherwise, as sink.csv)"))
 
     def open(self, ctx):

@@ -77,7 +77,7 @@ class ImageSource(Source):
     running_mode = "image"   # unrelated stills: nothing downstream tracks or smooths across them
     outputs = {"frame": Output(FRAME, "HxWx3 uint8, BGR (OpenCV order)")}
     config_schema = Schema(
-        path=Field(str, doc="an image file, a folder of images, or a glob such as shots/*.png"),
+        path=Field(str, doc="an image file, a folder of images, or a glob such as shots/*.png", file="read"),
         fps=Field(float, 0.0, "frames per second; 0 = as fast as downstream accepts", min=0),
         repeat=Field(int, 1, "times to emit the whole list; 0 = forever", min=0),
         max_pixels=Field(int, MAX_PIXELS, "an image whose header declares more pixels is skipped and counted, "

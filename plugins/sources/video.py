@@ -44,7 +44,7 @@ class VideoSource(Source):
     type_name = "source.video"
     outputs = {"frame": Output(FRAME, "HxWx3 uint8, BGR (OpenCV order)")}
     config_schema = Schema(
-        path=Field(str, doc="video file (any format OpenCV's FFmpeg reads)"),
+        path=Field(str, doc="video file (any format OpenCV's FFmpeg reads)", file="read"),
         realtime=Field(bool, False, "pace at the file's frame rate; false = as fast as downstream accepts"),
         loop=Field(bool, False, "start again at `start` after the end"),
         start=Field(float, 0.0, "first second to read", min=0),

@@ -27,7 +27,14 @@ def _data_arguments(parser: argparse.ArgumentParser, samples: int, seed: int) ->
                              "straight from the deformed mesh (fast path, needs the rig's landmark map); "
                              "maya: Maya renders each sample through its command port")
     parser.add_argument("--size", type=int, default=256, help="render size in pixels (default 256)")
-    parser.add_argument("--workers", type=int, default=2, help="render + stage-1 processes (default 2)")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="render + stage-1 processes (default 2); with --engine ray, Ray actors")
+    parser.add_argument("--engine", choices=("local", "ray"), default="local",
+                        help="local: a process pool on this machine (default); ray: Ray actors, the same data set "
+                             "(needs pip install 'facegraph[ray]')")
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="--engine ray: auto (the cluster `ray start` runs here), HOST:PORT or ray://HOST:PORT; "
+                             "none starts a local cluster")
     parser.add_argument("--max-active", type=int, default=6, help="most shapes active in one sample (default 6)")
     parser.add_argument("--maya-host", default="127.0.0.1", help="Maya command port host (default 127.0.0.1)")
     parser.add_argument("--maya-port", type=int, default=7001, help="Maya command port (default 7001)")
@@ -136,6 +143,13 @@ def _check(args: argparse.Namespace) -> None:
         raise FacegraphError(f"--workers: expected at least 1, found {args.workers}")
     if args.samples < 1:
         raise FacegraphError(f"--samples: expected at least 1, found {args.samples}")
+    if args.address and args.engine != "ray":
+        raise FacegraphError("--address: only with --engine ray")
+    if args.engine == "ray":
+        if args.renderer != "builtin":
+            raise FacegraphError(f"--engine ray: runs --renderer builtin only, not {args.renderer}")
+        from facegraph.engine.ray_support import import_ray
+        import_ray()   # a missing extra is one line before any work
 
 
 def _common(args: argparse.Namespace) -> dict:
@@ -143,7 +157,8 @@ def _common(args: argparse.Namespace) -> dict:
                 regressor_model=args.regressor_model, mean_std=args.mean_std, renderer=args.renderer,
                 size=args.size, workers=args.workers, max_active=args.max_active, maya_host=args.maya_host,
                 maya_port=args.maya_port, maya_camera=args.maya_camera, progress=not args.quiet,
-                regressor_config=regressor_config(args.regressor_config), sampling=args.sampling)
+                regressor_config=regressor_config(args.regressor_config), sampling=args.sampling,
+                engine=args.engine, address=args.address)
 
 
 def _summary(report: dict) -> str:

@@ -127,13 +127,16 @@ def _render_chunk(task: tuple[int, np.ndarray, list | None]) -> tuple[int, np.nd
 
 def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "builtin", size: int = 256,
                    workers: int = 2, model: str = "", progress: Callable[[int], None] | None = None,
-                   maya=None, views: list | None = None, neutral: str = "rig") -> Features:
+                   maya=None, views: list | None = None, neutral: str = "rig", engine: str = "local",
+                   address: str | None = None) -> Features:
     """Stage-1 coefficients for every weight row; `progress(done)` is called as samples finish.
 
     `maya` (route maya) is a MayaRenderer (maya_render.py), already connected. `views` (route
     builtin): one View per row (head turn, framing, light: rigs/view.py); None renders all frontal.
     `neutral` (regressors that read offsets from a neutral face): "rig", the rig's neutral render
     (training), or "generic", the regressor's own fallback (what a still with no reference gets).
+    `engine` "ray" (route builtin): `workers` Ray actors at `address` instead of the process pool,
+    the same rows (ray_pool.py).
     """
     if neutral not in ("rig", "generic"):
         raise FacegraphError(f"--neutral: expected rig or generic, found {neutral!r}")
@@ -141,16 +144,23 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
         raise FacegraphError(f"--renderer {route}: renders only frontal (views need --renderer builtin)")
     if route not in ROUTES:
         raise FacegraphError(f"--renderer: expected one of builtin, geometric, maya; found {route!r}")
+    if engine == "ray" and route != "builtin":
+        raise FacegraphError(f"--engine ray: runs --renderer builtin only, not {route}")
     started = time.monotonic()
     n = len(weights)
     features = np.full((n, len(info.names)), np.nan, np.float32)
     found = np.zeros(n, bool)
     report = progress or (lambda done: None)
-    if route == "builtin" and workers > 1 and n > CHUNK:
+    if route == "builtin" and (engine == "ray" or (workers > 1 and n > CHUNK)):
         from facegraph.plugins.face import bundle
 
         bundle.member(model, bundle.LANDMARKS)  # install / check the model here: one clear line, not a worker traceback
         rig.geometry()                           # the same for a broken geometry file
+    if route == "builtin" and engine == "ray":
+        from .ray_pool import ray_features
+
+        features, found = ray_features(rig, weights, info, size, workers, model, views, neutral, address, report)
+    elif route == "builtin" and workers > 1 and n > CHUNK:
         tasks = [(s, weights[s:s + CHUNK], views[s:s + CHUNK] if views else None) for s in range(0, n, CHUNK)]
         # spawn, not fork: the parent may hold threads (a test runner, onnxruntime) that fork would copy mid-lock.
         context = multiprocessing.get_context("spawn")

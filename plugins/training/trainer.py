@@ -57,6 +57,8 @@ class DataOptions:
     augment: bool = False           # random head turn, framing, light, background per sample (rigs/view.py)
     view: object = None             # one View for every sample (rig eval --yaw ...); None: frontal
     neutral: str = "rig"            # offsets' reference: the rig's neutral render, or "generic" (no reference)
+    engine: str = "local"           # local: the process pool; ray: Ray actors (ray_pool.py), the same rows
+    address: str | None = None      # engine ray: auto, HOST:PORT; None starts a local cluster
 
 
 @dataclass
@@ -156,7 +158,8 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
                                    progress.update, maya)
     else:
         feats = build_features(rig, sampled.weights, info, options.renderer, options.size, options.workers,
-                               options.model, progress.update, views=views, neutral=options.neutral)
+                               options.model, progress.update, views=views, neutral=options.neutral,
+                               engine=options.engine, address=options.address)
     progress.finish(f"{feats.dropped} without a face")
     keep = feats.found
     seconds = {"sample": round(sample_s, 3), "features": round(feats.seconds, 3),
@@ -166,6 +169,7 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
             "coefficients": list(info.names), "shapes": list(rig.names), "renderer": options.renderer,
             "size": options.size, "seed": options.seed, "workers": options.workers if options.renderer == "builtin" else 1,
             "regressor_config": info.config, "sampling": options.sampling, "neutral": options.neutral,
+            "engine": options.engine,
             "views": "augmented" if options.view is None and views else ("fixed" if views else "frontal")}
     view_rows = view_table(views)[keep] if views else None
     return DataSet(sampled.weights[keep], feats.features[keep], sampled.drawn, sampled.rejected, feats.dropped,

@@ -1,0 +1,46 @@
+"""`facegraph batch GRAPH --inputs GLOB --out DIR`: the graph once per input, locally or on Ray (engine/batch.py)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register the `batch` subcommand on the main parser's subparsers."""
+    parser = sub.add_parser("batch", help="run a graph once per input file (many takes), locally or on Ray")
+    parser.add_argument("graph", help="graph YAML file with one file source and file sinks")
+    parser.add_argument("--inputs", action="append", required=True, metavar="GLOB",
+                        help="input files, e.g. 'takes/*.mp4' (quote it; ** recurses; repeatable)")
+    parser.add_argument("--out", required=True, metavar="DIR",
+                        help="output folder: STEM.EXT per input (STEM.NODE.EXT with several file sinks)")
+    parser.add_argument("--engine", choices=("local", "ray"), default="local",
+                        help="local: a process pool on this machine (default); ray: Ray tasks")
+    parser.add_argument("--address", metavar="ADDR", default=None,
+                        help="--engine ray: auto (the cluster `ray start` runs here), HOST:PORT or ray://HOST:PORT; "
+                             "none starts a local cluster")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="inputs at once (default: this machine's cores; on Ray the cluster's CPUs)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="NODE.KEY=VALUE",
+                        help="override a node's config value for every input (repeatable)")
+    parser.add_argument("--report", metavar="FILE", help="JSON report (default: DIR/batch-report.json)")
+    parser.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Exit 0 when every input is done or skipped, 1 when any failed (each named on stderr and in the report)."""
+    from .batch import run_batch
+    from .batch_plan import make_plan
+    from .errors import FacegraphError
+
+    if args.workers is not None and args.workers < 1:
+        raise FacegraphError(f"--workers: expected at least 1, found {args.workers}")
+    if args.address and args.engine != "ray":
+        raise FacegraphError("--address: only with --engine ray")
+    if args.engine == "ray":
+        from .ray_support import import_ray
+        import_ray()   # a missing extra is one line before any work
+    plan = make_plan(args.graph, args.inputs, args.out, args.overrides)
+    report = run_batch(plan, args.engine, args.workers, args.address, args.report, progress=not args.quiet,
+                       stream=sys.stderr)
+    return 1 if report["failed"] else 0
