@@ -20,6 +20,7 @@ nav:
   - Security: security.md
   - Python API: api.md
   - Plugins: plugins.md
+  - Testing plugins: testing.md
   - Benchmarks: benchmarks.md
 validation:
   links:

@@ -23,8 +23,8 @@ import time
 
 import numpy as np
 
-from facegraph.engine import Packet, build_graph
-from facegraph.engine.testing import TESTING_TYPES, CollectSink
+from facegraph.engine import Packet
+from facegraph.engine.testing import run_graph
 from facegraph.plugins.filters.measure import error, jitter, lag_frames, moving_average
 
 RATE = 30.0
@@ -44,13 +44,10 @@ CASES = [
 def collect(nodes: list[dict], bucket: str) -> list[Packet]:
     last = nodes[-1]
     port = "weights" if last["type"] == "source.sine" else "out"
-    spec = {"version": 1, "mode": "offline", "nodes": [
-        *nodes, {"id": "sink", "type": "testing.collect", "config": {"bucket": bucket},
-                 "inputs": {"in": f"{last['id']}.{port}"}}]}
-    result = build_graph(spec, extra_types=TESTING_TYPES).run()
-    if result.exit_code != 0:
-        raise SystemExit(result.message)
-    return CollectSink.buckets.pop(bucket)
+    run = run_graph(nodes, f"{last['id']}.{port}")
+    if run.exit_code != 0:
+        raise SystemExit(run.message)
+    return run.packets
 
 
 def sine(frames: int, noise: float, freq: float, seed: int = 1) -> tuple[list[Packet], np.ndarray]:

@@ -8,6 +8,7 @@ changed" on a single condition. Policies: `block` (back-pressure, lose nothing) 
 from __future__ import annotations
 
 import threading
+import time
 from collections import deque
 
 from .packet import Packet
@@ -102,11 +103,13 @@ class Inbox:
         (self.sides if side else self.joined).append(edge)
         return edge
 
-    def next_sets(self, limit: int = 256) -> list[dict[str, Packet]] | None:
+    def next_sets(self, limit: int = 256, timeout: float | None = None) -> list[dict[str, Packet]] | None:
         """Block until at least one joined set is ready; return up to `limit` of them in order.
 
-        None once an input has ended (or the inbox was closed) and nothing is left to join.
+        None once an input has ended (or the inbox was closed) and nothing is left to join;
+        [] when `timeout` seconds passed first (the node's next timer is due).
         """
+        deadline = None if timeout is None else time.monotonic() + timeout
         with self.lock:
             while True:
                 if self.closed:
@@ -130,8 +133,12 @@ class Inbox:
                     return [result]
                 if self.closed:
                     return None
+                if deadline is not None:
+                    timeout = deadline - time.monotonic()
+                    if timeout <= 0:
+                        return []
                 self.waiting = True
-                self.not_empty.wait()
+                self.not_empty.wait(timeout)
                 self.waiting = False
 
     def _take(self) -> dict[str, Packet] | None:

@@ -15,20 +15,22 @@ A node is written as::
 
 `process` gets {input port: Packet} joined by `seq` and returns the value for the single
 output (stamped like its input), a {port: value} dict for several outputs, or None to emit
-nothing. `self.emit(port, value, seq, t)` sends extra packets with their own stamps.
+nothing. `self.emit(port, value, seq, t)` sends extra packets with their own stamps, from the
+node's own thread only (process, or a `ctx.after` / `ctx.every` timer: engine/timers.py).
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any, ClassVar
 
 from .config import Schema
 from .packet import Packet
 from .ports import ANY, PortType, SameAs
+from .timers import Pacer, Timer, Timers
 
 
 @dataclass(frozen=True)
@@ -59,7 +61,7 @@ class Output:
 
 @dataclass
 class NodeContext:
-    """What the runtime hands to `open`: graph mode, stop flag and a stoppable sleep."""
+    """What the runtime hands to `open` (and sets as `node.ctx`): graph mode, stop flag, sleeps, timers."""
 
     node_id: str
     mode: str
@@ -74,6 +76,25 @@ class NodeContext:
     # "image" when every source upstream emits unrelated stills (source.image), else "video":
     # MediaPipe's running modes; a node keeps no state from one still to the next in image mode
     running_mode: str = "video"
+    # This node's timers, run on its own thread by the runtime; a test may drive them itself
+    timers: Timers = field(default_factory=Timers)
+
+    def after(self, delay: float, fn: Callable[[], object]) -> Timer:
+        """Call `fn()` on the node's thread once, `delay` s from now (also after the inputs end)."""
+        return self.timers.after(delay, fn)
+
+    def every(self, period: float, fn: Callable[[], object]) -> Timer:
+        """Call `fn()` on the node's thread every `period` s, until cancelled or the inputs end."""
+        return self.timers.every(period, fn)
+
+    def sleep_until(self, t: float) -> bool:
+        """Sleep until monotonic time `t` (now if past); False once the graph is stopping."""
+        delay = t - time.monotonic()
+        return delay <= 0 or self.sleep(delay)
+
+    def pacer(self, fps: float) -> Pacer:
+        """A source's frame clock at `fps` (0 = unpaced): `pacer.wait(n)` before yielding frame n."""
+        return Pacer(self.sleep, fps)
 
 
 class Node:
@@ -112,8 +133,10 @@ class Node:
 
     # --- lifecycle ------------------------------------------------------------------
     def open(self, ctx: NodeContext) -> None:
-        """Acquire resources (files, sockets, models). Raise NodeError for user mistakes."""
-        self.ctx = ctx
+        """Acquire resources (files, sockets, models). Raise NodeError for user mistakes.
+
+        The runtime has set `self.ctx = ctx` before calling it.
+        """
 
     def process(self, packets: dict[str, Packet]) -> Any:
         """Handle one joined input set; see the module docstring for return values."""
@@ -128,8 +151,9 @@ class Node:
         """Send a packet with explicit stamps (for nodes that make their own clock).
 
         `captured` only when `t` is a capture time (see Packet); an own clock is not one.
-        From process() it goes out with the rest of the batch; from a node's own helper
-        thread (a timer, a player) it is sent at once. Stop such threads in close().
+        Call it from the node's own thread (process, or a ctx.after / ctx.every timer); it
+        goes out with the rest of the batch. From any other thread it stops the graph with
+        an error: a helper thread hands its values to the node instead (docs/plugins.md).
         """
         assert self._emit is not None, "emit() called before the graph started"
         self._emit(port, Packet(value, seq, t, source or self.id, captured))
@@ -138,8 +162,9 @@ class Node:
 class Source(Node):
     """A node without inputs: `produce` yields Packets (use `self.packet`) until exhausted.
 
-    The runtime stops pulling when the graph is asked to stop; long waits inside
-    `produce` should use `self.ctx.sleep(seconds)`, which returns False once stopping.
+    The runtime stops pulling when the graph is asked to stop; waits inside `produce` use
+    `self.ctx.sleep(seconds)`, `ctx.sleep_until(t)` or a `ctx.pacer(fps)`, which return False
+    once stopping (timers are for nodes with inputs).
     `running_mode` "image" declares that successive packets are unrelated stills.
     """
 

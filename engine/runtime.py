@@ -15,6 +15,7 @@ from .node import Node, NodeContext, Source
 from .packet import Packet
 from .run_progress import RunProgress
 from .stats import GraphStats, LatencyRecorder, NodeStats
+from .timers import Timers
 
 log = logging.getLogger("facegraph")
 
@@ -70,31 +71,55 @@ class _NodeRunner:
         self.thread = threading.Thread(target=self._main, name=f"fg-{node.id}", daemon=True)
         self.pending: dict[str, list[Packet]] = {port: [] for port in self.outputs}
         node._emit = self.emit
-        self.async_lock = threading.Lock()  # emits from a node's helper threads (see emit)
-        self.async_out = 0
+        self.timers = Timers(label=self.errors.label)
+        self.timers.owner = self.thread
+        if isinstance(node, Source):
+            self.timers.refuse = "a source has no timers: pace produce() with ctx.pacer(fps) or ctx.sleep_until(t)"
         self.single_output = next(iter(self.outputs)) if len(self.outputs) == 1 else None
 
     def emit(self, port: str, packet: Packet) -> None:
-        """Queue a packet for `port`; sent by the next flush (end of the current batch).
+        """Queue a packet for `port`; sent by the next flush (end of the current batch or timer).
 
-        Called from another thread (a node's own timer or player thread) the packet is sent
-        at once: the runner may be blocked waiting for input and would never flush it.
+        Only the node's own thread may emit (before it starts, open() may too): a packet from
+        another thread would race the runner's flushes, so it stops the graph with one line.
         """
-        if threading.current_thread() is self.thread:
+        current = threading.current_thread()
+        if current is self.thread or self.thread.ident is None:
             self.pending[port].append(packet)
             return
-        with self.async_lock:
-            for edge in self.outputs[port]:
-                edge.put(packet)
-            self.async_out += 1
+        message = (f"{self.errors.label}: emit() from thread '{current.name}'; a node emits only from its own "
+                   "thread (process() or a ctx.after/ctx.every timer): see 'Helper threads' in docs/plugins.md")
+        self.runtime.fatal(message)
+        raise RuntimeError(message)
 
     def flush(self) -> None:
+        """Send the pending packets; each list is cleared in place (the run loop holds a reference)."""
         for port, packets in self.pending.items():
             if packets:
                 for edge in self.outputs[port]:
                     edge.put_many(packets)
                 self.stats.packets_out += len(packets)
-                self.pending[port] = []
+                packets.clear()
+
+    def _fire_timers(self) -> None:
+        """Run the due timers on this thread: an error in one is counted like one from process()."""
+        try:
+            self.timers.run_due()
+        except (FatalNodeError, NodeError):
+            raise
+        except Exception as exc:
+            self.count_error(exc)
+        self.flush()
+
+    def _drain_timers(self) -> None:
+        """The inputs ended: keep firing the pending `after` timers until none is left or the graph stops."""
+        timers, stop = self.timers, self.runtime.stop_event
+        timers.drop_periodic()
+        while not stop.is_set():
+            due = timers.next_due()
+            if due is None or stop.wait(max(0.0, due - time.monotonic())):
+                return
+            self._fire_timers()
 
     def _main(self) -> None:
         try:
@@ -128,8 +153,6 @@ class _NodeRunner:
     def collect_drops(self) -> None:
         """Copy drop counters into stats (after the run: producers may drop into a closed inbox)."""
         self.stats.unjoined = self.inbox.unjoined
-        self.stats.packets_out += self.async_out
-        self.async_out = 0
         self.stats.input_drops = {e.port: e.dropped for e in self.inbox.edges}
 
     def _run_source(self) -> None:
@@ -168,11 +191,19 @@ class _NodeRunner:
         record = stats.processing.add
         record_e2e = stats.end_to_end.add if stats.end_to_end is not None else None
         single = self.single_output
-        out = self.pending[single] if single is not None else None
+        out = self.pending[single] if single is not None else None   # flush() clears it in place
+        timers = self.timers
         while True:
-            batch = inbox.next_sets()
+            wait = None
+            if timers:
+                due = timers.next_due()
+                wait = None if due is None else max(0.0, due - clock())
+            batch = inbox.next_sets(timeout=wait)
             if batch is None:
+                self._drain_timers()
                 return
+            if timers:
+                self._fire_timers()
             stats.packets_in += len(batch)
             for packets in batch:
                 start = clock()
@@ -202,8 +233,6 @@ class _NodeRunner:
                     raise FatalNodeError(f"process() returned {type(result).__name__}; a node with "
                                          f"{len(self.outputs)} outputs must return {{port: value}}")
             self.flush()
-            if out is not None:
-                out = self.pending[single]
 
     def count_error(self, exc: BaseException, seq: int | None = None) -> None:
         """An error the node handled itself (ctx.count_error): counted and logged like one from process()."""
@@ -280,7 +309,8 @@ class Runtime:
             ctx = NodeContext(nid, self.graph.mode, self.stop_event.is_set, self._sleep, self.graph.spec.file,
                               count_error=self.runners[nid].count_error,
                               connected=frozenset(self.graph.spec.node(nid).inputs),
-                              running_mode=self.graph.running_modes.get(nid, "video"))
+                              running_mode=self.graph.running_modes.get(nid, "video"),
+                              timers=self.runners[nid].timers)
             try:
                 node.ctx = ctx
                 node.open(ctx)

@@ -15,6 +15,20 @@ from facegraph.engine.cli import main as cli_main
 REPO = Path(__file__).resolve().parents[1]
 
 
+def pytest_configure(config):
+    config.addinivalue_line("markers", "requires_model: needs the face model; installed into the model store "
+                                       "before the test (deselect with -m 'not requires_model')")
+
+
+@pytest.fixture(autouse=True)
+def _model_for_marked_tests(request):
+    """A test marked requires_model gets the face model installed first (once; then it is a cache hit)."""
+    if request.node.get_closest_marker("requires_model") is not None:
+        from facegraph.engine import models
+
+        models.ensure(models.DEFAULT_MODEL)
+
+
 @pytest.fixture
 def write_graph(tmp_path):
     """Write YAML text (dedented) to a file and return its path."""

@@ -16,22 +16,20 @@ Clock: output packets carry the animation's own clock, `seq` = frame number sinc
 first frame and `t` = t0 + seq / fps. Offline (or `realtime: false`) the frames of a peak
 are emitted at once from process() with t0 = the peak packet's `t`. In real time (live
 mode, or `realtime: true`) a player thread emits each frame at its time (t0 = monotonic
-time at the start) through `self.emit`; a newer peak replaces a pending one (with `loop`,
-at the next cycle). Because the image source ends after one frame, `close()` waits for
-the animation to finish (without `loop`) or for the graph to be stopped (with `loop`).
+time at the start), each frame a `ctx.after` timer that the runtime runs on the node's own
+thread; a newer peak replaces a pending one (with `loop`, at the next cycle). The image
+source ends after one frame: the runtime keeps the node open for its pending frame timer,
+so the take plays to its end (without `loop`) or until the graph is stopped (with `loop`).
 """
 
 from __future__ import annotations
 
-import threading
-import time
-
 import numpy as np
 
-from facegraph.engine import ConfigError, Field, Input, NodeError, Output, Schema
+from facegraph.engine import ConfigError, Field, Input, Node, NodeError, Output, Schema
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import SameAs
-from facegraph.plugins.filters.channels import WEIGHTS_OR_EXPRESSION, ChannelFilter, has_face
+from facegraph.plugins.filters.channels import WEIGHTS_OR_EXPRESSION, Sanitizer, has_face, sanitize
 from facegraph.plugins.filters.easing import EASINGS, ease, scale_value
 
 
@@ -55,7 +53,7 @@ def curve(attack: float, hold: float, release: float, fps: float, easing: str, l
     return np.array(rise + [1.0] * h + fall, np.float64)
 
 
-class AnimatePeak(ChannelFilter):
+class AnimatePeak(Node):
     """Animates one still expression: neutral -> peak over `attack` s, `hold`, back over `release`.
 
     Output is a stream at `fps` of the input's type (Weights or Expression) with its own
@@ -87,33 +85,30 @@ class AnimatePeak(ChannelFilter):
                                          f"{config.release:g} s")
 
     def open(self, ctx) -> None:
-        super().open(ctx)
         c = self.config
         self.realtime = ctx.mode == "live" if c.realtime == "auto" else c.realtime
         if c.loop and not self.realtime:
             raise NodeError("config 'loop': a looping animation needs real time: run in live mode or set "
                             "realtime: true (offline it would never end)")
+        self.sanitizer = Sanitizer()
         self.amounts = curve(c.attack, c.hold, c.release, c.fps, c.easing, c.loop)
         self.frame = 0             # the animation clock: frames emitted so far
         self.t0: float | None = None
-        self.cond = threading.Condition()
-        self.next_peak = None      # waiting to be played (real time)
-        self.playing = False
-        self.stopping = False
-        self.player = None
-        if self.realtime:
-            self.player = threading.Thread(target=self._play, name=f"fg-{self.id}-player", daemon=True)
-            self.player.start()
+        self.peak = None           # the peak being played (real time)
+        self.next_peak = None      # the newest peak waiting for the next take
+        self.index = 0             # frame of the current cycle
+        self.timer = None          # the next frame's ctx.after timer; None when idle
+        self.now = ctx.timers.clock
 
     def process(self, packets):
         packet = packets["in"]
-        peak = self.sanitize(packet)
+        peak = sanitize(self.sanitizer, packet, self.ctx.count_error)
         if not has_face(peak):
             raise ValueError("the peak has no face: nothing to animate")
         if self.realtime:
-            with self.cond:
-                self.next_peak = peak
-                self.cond.notify_all()
+            self.next_peak = peak
+            if self.timer is None:
+                self._start_take()
             return None
         if self.t0 is None:
             self.t0 = packet.t
@@ -123,47 +118,38 @@ class AnimatePeak(ChannelFilter):
             self.frame += 1
         return None
 
-    # --- real time ------------------------------------------------------------------
-    def _play(self) -> None:
+    # --- real time: one ctx.after timer per frame, on the node's thread -------------------
+    def _start_take(self) -> None:
         fps = self.config.fps
-        peak = None
-        while True:
-            with self.cond:
-                while self.next_peak is None and not self.stopping and not (self.config.loop and peak is not None):
-                    self.playing = False
-                    self.cond.notify_all()
-                    self.cond.wait()
-                if self.stopping:
-                    return
-                if self.next_peak is not None:
-                    peak, self.next_peak = self.next_peak, None
-                self.playing = True
-            now = time.monotonic()
-            if self.t0 is None or self.t0 + self.frame / fps < now - 1.0 / fps:
-                self.t0 = now - self.frame / fps  # idle since the last take: restart the clock now
-            for amount in self.amounts:
-                due = self.t0 + self.frame / fps
-                delay = due - time.monotonic()
-                if delay > 0:
-                    with self.cond:
-                        if self.cond.wait_for(lambda: self.stopping, timeout=delay):
-                            return
-                elif self.stopping:
-                    return
-                self.emit("out", scale_value(peak, float(amount), ease_pose_too=False), self.frame, due)
-                self.frame += 1
+        now = self.now()
+        if self.t0 is None or self.t0 + self.frame / fps < now - 1.0 / fps:
+            self.t0 = now - self.frame / fps  # idle since the last take: restart the clock now
+        self._next_cycle()
 
-    def close(self) -> None:
-        if self.player is None:
+    def _next_cycle(self) -> None:
+        """Play the waiting peak, or the same one again when looping; go idle otherwise."""
+        if self.next_peak is not None:
+            self.peak, self.next_peak = self.next_peak, None
+        elif not self.config.loop:
+            self.timer = None
             return
-        stop_requested = getattr(getattr(self, "ctx", None), "stop_requested", lambda: True)
-        with self.cond:
-            # the input ended: let the take finish (or, looping, play on until the graph stops)
-            while not stop_requested() and (self.playing or self.next_peak is not None):
-                self.cond.wait(0.05)
-            self.stopping = True
-            self.cond.notify_all()
-        self.player.join(timeout=2.0)
+        self.index = 0
+        self._schedule()
+
+    def _schedule(self) -> None:
+        due = self.t0 + self.frame / self.config.fps
+        self.timer = self.ctx.after(max(0.0, due - self.now()), self._play_frame)
+
+    def _play_frame(self) -> None:
+        due = self.t0 + self.frame / self.config.fps
+        self.emit("out", scale_value(self.peak, float(self.amounts[self.index]), ease_pose_too=False),
+                  self.frame, due)
+        self.frame += 1
+        self.index += 1
+        if self.index < len(self.amounts):
+            self._schedule()
+        else:
+            self._next_cycle()
 
 
 @hookimpl

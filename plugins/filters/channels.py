@@ -5,7 +5,7 @@ track per face (key = track_id; faces sharing an id get (track_id, n) keys so th
 not mix). Each track is (names, values, pose); a Weights track's pose is the one its mapper kept. Per-track states are kept for the
 `MAX_TRACKS` most recent keys only: trackers hand out new ids whenever a face is re-found. `ChannelFilter` is the
 base node: it checks the input type, repairs non-finite values (a NaN pose becomes the last good
-pose or None, a NaN gaze None), and hands each track of a
+pose or None, a NaN gaze None; the `sanitize` helper), and hands each track of a
 packet that has a face to `filter_track`; packets without a face pass through untouched
 (filter.hold is the node that decides what "no face" looks like).
 """
@@ -132,6 +132,23 @@ class Sanitizer:
         return map_tracks(value, fix), total
 
 
+def sanitize(sanitizer: Sanitizer, packet: Packet, count_error: Callable[..., None]) -> Weights | Expression:
+    """The packet's value, type-checked, with non-finite numbers replaced (each repair is one `count_error`).
+
+    Any node taking Weights or Expression uses it with a Sanitizer of its own (animate.peak does).
+    """
+    value = packet.value
+    check_value(value)
+    if (isinstance(value, Weights) and value.face and value.pose is None and value.gaze is None
+            and np.isfinite(value.values).all()):
+        sanitizer.good[WEIGHTS_KEY] = (value.names, value.values)  # one key: no pruning needed
+        return value  # hot path: one finite check, no copies
+    value, bad = sanitizer.clean(value)
+    if bad:
+        count_error(ValueError(f"{bad} non-finite value(s) replaced by the last good value"), packet.seq)
+    return value
+
+
 class ChannelFilter(Node):
     """Base of the filters: typed `in`/`out`, NaN/inf repair, per-track `filter_track`."""
 
@@ -144,17 +161,7 @@ class ChannelFilter(Node):
 
     def sanitize(self, packet: Packet) -> Weights | Expression:
         """The packet's value, type-checked, with non-finite numbers replaced (and counted)."""
-        value = packet.value
-        check_value(value)
-        if (isinstance(value, Weights) and value.face and value.pose is None and value.gaze is None
-                and np.isfinite(value.values).all()):
-            self.sanitizer.good[WEIGHTS_KEY] = (value.names, value.values)  # one key: no pruning needed
-            return value  # hot path: one finite check, no copies
-        value, bad = self.sanitizer.clean(value)
-        if bad:
-            self.ctx.count_error(ValueError(f"{bad} non-finite value(s) replaced by the last good value"),
-                                 packet.seq)
-        return value
+        return sanitize(self.sanitizer, packet, self.ctx.count_error)
 
     def process(self, packets: dict[str, Packet]) -> Any:
         packet = packets["in"]

@@ -6,11 +6,11 @@ Two ways tracking can be lost:
    marked `face=False`). Each such packet is answered, stamped like it, by the held or eased
    value at that packet's time `t`.
 2. Packets stop arriving (camera unplugged, tracker stalled). `process()` only runs when a
-   packet arrives, so the node runs a small watchdog thread (live mode only): when nothing
-   has arrived for `silence_ms` of monotonic time, it emits synthetic packets at
-   `silence_fps` through `self.emit` (the runtime sends a helper thread's packets at once),
-   stamped `seq` = last seq + k and `t` = the last packet's `t` plus the time elapsed since
-   it arrived, i.e. the stream's own clock carried forward. Once the value has eased to
+   packet arrives, so the node sets a `ctx.every(1 / silence_fps)` watchdog timer (live mode
+   only; the runtime runs it on the node's thread between packets): when nothing has arrived
+   for `silence_ms` of monotonic time, it emits synthetic packets stamped `seq` = last seq + k
+   and `t` = the last packet's `t` plus the time elapsed since it arrived, i.e. the stream's
+   own clock carried forward. Once the value has eased to
    neutral one last packet is sent and the watchdog goes quiet until packets return.
    Offline graphs never invent frames: a slow offline stage is not a lost face.
 
@@ -22,7 +22,6 @@ timing logic alone, testable with any timestamps.
 
 from __future__ import annotations
 
-import threading
 import time
 from collections.abc import Callable
 
@@ -121,56 +120,44 @@ class Hold(ChannelFilter):
         super().open(ctx)
         c = self.config
         self.state = HoldState(c.hold_ms / 1000, c.ease_ms / 1000, c.return_ms / 1000, c.curve, c.pose)
-        self.lock = threading.Lock()
         self.last = None          # (seq, t, arrival time) of the last packet
         self.silent_seq = 0       # synthetic packets sent in the current silence
-        self.stopping = threading.Event()
         self.watchdog = None
         if ctx.mode == "live" and c.silence_ms > 0:
-            self.watchdog = threading.Thread(target=self._watch, name=f"fg-{self.id}-watchdog", daemon=True)
-            self.watchdog.start()
+            self.watchdog = ctx.every(1.0 / c.silence_fps, self._watch)
 
     def process(self, packets):
         packet = packets["in"]
         value = self.sanitize(packet)
-        with self.lock:
-            self.last = (packet.seq, packet.t, self.clock())
-            self.silent_seq = 0
-            if has_face(value):
-                return self.state.face(value, packet.t)
-            out = self.state.no_face(packet.t)
+        self.last = (packet.seq, packet.t, self.clock())
+        self.silent_seq = 0
+        if has_face(value):
+            return self.state.face(value, packet.t)
+        out = self.state.no_face(packet.t)
         return value if out is None else out
 
     def check_silence(self, now: float):
         """The (seq, t, value) to emit at arrival-clock time `now`, or None (called by the watchdog)."""
-        with self.lock:
-            if self.last is None:
-                return None
-            seq, t, arrived = self.last
-            elapsed = now - arrived
-            if elapsed < self.config.silence_ms / 1000:
-                return None
-            t_now = t + elapsed
-            if self.silent_seq and self.state.at_neutral(self.state.t_last):
-                return None  # already showed neutral once in this silence
-            value = self.state.no_face(t_now)
-            if value is None:
-                return None
-            self.silent_seq += 1
-            return seq + self.silent_seq, t_now, value
+        if self.last is None:
+            return None
+        seq, t, arrived = self.last
+        elapsed = now - arrived
+        if elapsed < self.config.silence_ms / 1000:
+            return None
+        t_now = t + elapsed
+        if self.silent_seq and self.state.at_neutral(self.state.t_last):
+            return None  # already showed neutral once in this silence
+        value = self.state.no_face(t_now)
+        if value is None:
+            return None
+        self.silent_seq += 1
+        return seq + self.silent_seq, t_now, value
 
     def _watch(self) -> None:
-        period = 1.0 / self.config.silence_fps
-        while not self.stopping.wait(period):
-            found = self.check_silence(self.clock())
-            if found is not None:
-                seq, t, value = found
-                self.emit("out", value, seq, t)
-
-    def close(self) -> None:
-        self.stopping.set()
-        if self.watchdog is not None:
-            self.watchdog.join(timeout=2.0)  # before the runtime ends our output edges
+        found = self.check_silence(self.clock())
+        if found is not None:
+            seq, t, value = found
+            self.emit("out", value, seq, t)
 
 
 def is_held(value) -> bool:

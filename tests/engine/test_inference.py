@@ -39,11 +39,10 @@ def test_onnx_from_bytes_and_threads_zero(tmp_path):
     np.testing.assert_allclose(model.run(np.ones((1, 3), np.float32))[0], [[4, 4, 4]])
 
 
+@pytest.mark.requires_model
 def test_litert_model_from_the_store():
     from facegraph.plugins.face import bundle
-    from tests.plugins.face_support import model_ready
 
-    model_ready()
     content = bundle.member("", bundle.DETECTOR)
     model = load_model(content, threads=1)  # 'TFL3' identifier -> LiteRT
     assert type(model).__name__ == "LiteRtModel"
@@ -72,13 +71,12 @@ def test_shape_matches():
     assert not shape_matches((None, 257), (1, 257, 1))
 
 
+@pytest.mark.requires_model
 @needs_openvino
 def test_openvino_runs_the_landmark_model_like_litert():
     """Same .tflite on both runtimes: same shapes, same output order, numbers equal to ~1e-3 px."""
     from facegraph.plugins.face import bundle
-    from tests.plugins.face_support import model_ready
 
-    model_ready()
     content = bundle.member("", bundle.LANDMARKS)
     lite, vino = load_model(content, 1, "litert"), load_model(content, 1, "openvino")
     assert type(vino).__name__ == "OpenVinoModel"
@@ -89,12 +87,11 @@ def test_openvino_runs_the_landmark_model_like_litert():
         np.testing.assert_allclose(a, b, atol=2e-3)          # landmarks in 256-px crop units
 
 
+@pytest.mark.requires_model
 @needs_openvino
 def test_openvino_converts_inputs_it_must_copy_and_keeps_them_alive():
     from facegraph.plugins.face import bundle
-    from tests.plugins.face_support import model_ready
 
-    model_ready()
     content = bundle.member("", bundle.BLENDSHAPES)
     lite, vino = load_model(content, 1, "litert"), load_model(content, 1, "openvino")
     points = np.random.default_rng(1).random((1, 146, 4)) * 200        # float64
@@ -123,13 +120,12 @@ def test_openvino_asked_for_without_the_package_is_one_line(tmp_path, monkeypatc
         load_model(bad, backend="openvino")
 
 
+@pytest.mark.requires_model
 def test_auto_without_openvino_loads_litert_quietly(monkeypatch, caplog):
     import sys
 
     from facegraph.plugins.face import bundle
-    from tests.plugins.face_support import model_ready
 
-    model_ready()
     monkeypatch.setitem(sys.modules, "openvino", None)          # as after `pip install facegraph`
     model = bundle.load("", bundle.LANDMARKS, 1)                # auto
     assert type(model).__name__ == "LiteRtModel" and caplog.text == ""
@@ -148,12 +144,11 @@ def test_auto_backend_picks_openvino_for_landmarks_only_when_installed(monkeypat
     assert bundle.backend_for(bundle.LANDMARKS) == "litert"
 
 
+@pytest.mark.requires_model
 def test_auto_backend_falls_back_to_litert_when_openvino_fails(monkeypatch, caplog):
     from facegraph.engine import inference
     from facegraph.plugins.face import bundle
-    from tests.plugins.face_support import model_ready
 
-    model_ready()
 
     def broken(*args, **kwargs):
         raise ModelLoadError("face_landmarks_detector.tflite: OpenVINO cannot compile it: no CPU plugin")

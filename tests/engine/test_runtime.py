@@ -9,7 +9,7 @@ import pytest
 from facegraph.engine import Field, Input, Node, Output, Schema, build_graph
 from facegraph.engine.packet import Packet
 from facegraph.engine.ports import SameAs
-from facegraph.engine.testing import TESTING_TYPES, CollectSink, Pause
+from facegraph.engine.testing import TESTING_TYPES, Pause, run_graph
 
 
 class Fails(Node):
@@ -65,27 +65,22 @@ class WithHint(Node):
 EXTRA = [*TESTING_TYPES, Fails, Add, Evens, WithHint]
 
 
-def chain(hops, source, mode="offline", sink_config=None, bucket="b"):
+def chain(hops, source, mode="offline", sink_config=None):
     nodes = [source]
     previous = f"{source['id']}.{'out' if source['type'] == 'testing.list' else 'weights'}"
     for i in range(hops):
         nodes.append({"id": f"n{i}", "type": "util.delay", "inputs": {"in": previous}})
         previous = f"n{i}.out"
-    nodes.append({"id": "sink", "type": "testing.collect", "config": {"bucket": bucket, **(sink_config or {})},
+    nodes.append({"id": "sink", "type": "testing.collect", "config": {**(sink_config or {})},
                   "inputs": {"in": previous}})
     return {"version": 1, "mode": mode, "nodes": nodes}
 
 
-@pytest.fixture(autouse=True)
-def clear_buckets():
-    CollectSink.buckets.clear()
-
-
 def test_offline_chain_is_lossless_and_ordered():
     spec = chain(5, {"id": "src", "type": "source.sine", "config": {"fps": 0, "count": 10_000}})
-    result = build_graph(spec, extra_types=EXTRA).run()
+    result = run_graph(spec, extra_types=EXTRA)
     assert result.exit_code == 0
-    got = CollectSink.buckets["b"]
+    got = result.packets
     assert [p.seq for p in got] == list(range(10_000))
     assert all(s.dropped == 0 for s in result.stats.nodes.values())
     assert result.stats.nodes["sink"].packets_in == 10_000
@@ -98,21 +93,21 @@ def test_live_flood_source_does_not_starve_its_consumers():
     # an unpaced source in a live graph: before the source yielded the GIL on drops, a
     # 5-hop chain delivered about 7 of 20,000 packets; now thousands get through
     spec = chain(5, {"id": "src", "type": "source.sine", "config": {"fps": 0, "count": 20_000}}, mode="live")
-    result = build_graph(spec, extra_types=EXTRA).run()
+    result = run_graph(spec, extra_types=EXTRA)
     sink = result.stats.nodes["sink"]
     assert sink.packets_in > 1000
-    seqs = [p.seq for p in CollectSink.buckets["b"]]
+    seqs = [p.seq for p in result.packets]
     assert seqs == sorted(seqs) and seqs[-1] == 19_999   # the newest always arrives last
 
 
 def test_live_mode_drops_under_a_slow_node_and_keeps_latency_bounded():
     spec = chain(0, {"id": "src", "type": "source.sine", "config": {"fps": 200, "count": 200}},
                  mode="live", sink_config={"ms": 20})
-    result = build_graph(spec, extra_types=EXTRA).run()
+    result = run_graph(spec, extra_types=EXTRA)
     sink = result.stats.nodes["sink"]
     assert sink.dropped > 100  # ~50 of 200 fit through a 20 ms consumer in 1 s
     assert sink.packets_in + sink.dropped == 200  # every packet is accounted for
-    seqs = [p.seq for p in CollectSink.buckets["b"]]
+    seqs = [p.seq for p in result.packets]
     assert seqs == sorted(seqs)
     # with a 1-slot latest queue a packet waits at most about one service time: far below
     # the ~1 s that an offline queue of this run would accumulate
@@ -122,8 +117,8 @@ def test_live_mode_drops_under_a_slow_node_and_keeps_latency_bounded():
 def test_offline_mode_under_the_same_slow_node_loses_nothing():
     spec = chain(0, {"id": "src", "type": "source.sine", "config": {"fps": 0, "count": 60}},
                  sink_config={"ms": 2})
-    result = build_graph(spec, extra_types=EXTRA).run()
-    assert [p.seq for p in CollectSink.buckets["b"]] == list(range(60))
+    result = run_graph(spec, extra_types=EXTRA)
+    assert [p.seq for p in result.packets] == list(range(60))
     assert result.stats.nodes["sink"].dropped == 0
 
 
@@ -131,7 +126,7 @@ def test_per_input_policy_override_in_yaml():
     spec = chain(0, {"id": "src", "type": "source.sine", "config": {"fps": 0, "count": 500}},
                  mode="offline", sink_config={"ms": 1})
     spec["nodes"][-1]["inputs"]["in"] = {"from": "src.weights", "policy": "latest", "capacity": 2}
-    result = build_graph(spec, extra_types=EXTRA).run()
+    result = run_graph(spec, extra_types=EXTRA)
     assert result.stats.nodes["sink"].input_drops["in"] > 0
 
 
@@ -140,19 +135,19 @@ def test_end_of_stream_drains_everything_in_flight():
                  sink_config={"ms": 1})
     for node in spec["nodes"][1:-1]:
         node["config"] = {"ms": 1}
-    result = build_graph(spec, extra_types=EXTRA).run()
+    result = run_graph(spec, extra_types=EXTRA)
     assert result.exit_code == 0
-    assert [p.value for p in CollectSink.buckets["b"]] == list(range(50))
+    assert [p.value for p in result.packets] == list(range(50))
 
 
 def test_error_isolation_counts_and_continues(caplog):
     spec = {"version": 1, "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": list(range(10))}},
         {"id": "f", "type": "test.fails", "config": {"bad": [3, 4, 7]}, "inputs": {"in": "src.out"}},
-        {"id": "sink", "type": "testing.collect", "config": {"bucket": "b"}, "inputs": {"in": "f.out"}}]}
-    result = build_graph(spec, extra_types=EXTRA).run()
+        {"id": "sink", "type": "testing.collect", "inputs": {"in": "f.out"}}]}
+    result = run_graph(spec, extra_types=EXTRA)
     assert result.exit_code == 0
-    assert [p.value for p in CollectSink.buckets["b"]] == [0, 1, 2, 5, 6, 8, 9]
+    assert [p.value for p in result.packets] == [0, 1, 2, 5, 6, 8, 9]
     assert result.stats.nodes["f"].errors == 3
     lines = [r.getMessage() for r in caplog.records if "node 'f'" in r.getMessage()]
     assert len(lines) == 1  # rate-limited: one line, not one per error
@@ -163,11 +158,11 @@ def test_on_error_stop_is_fatal_with_one_line():
     spec = {"version": 1, "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": list(range(10))}},
         {"id": "f", "type": "test.fails", "config": {"bad": [3]}, "inputs": {"in": "src.out"}, "on_error": "stop"},
-        {"id": "sink", "type": "testing.collect", "config": {"bucket": "b"}, "inputs": {"in": "f.out"}}]}
-    result = build_graph(spec, extra_types=EXTRA).run()
+        {"id": "sink", "type": "testing.collect", "inputs": {"in": "f.out"}}]}
+    result = run_graph(spec, extra_types=EXTRA)
     assert result.exit_code == 1
     assert result.message == "node 'f' (test.fails): error at seq 3: ValueError: bad value 3 (on_error: stop)"
-    assert [p.value for p in CollectSink.buckets["b"]] == [0, 1, 2]
+    assert [p.value for p in result.packets] == [0, 1, 2]
 
 
 def test_multi_input_join_by_seq():
@@ -176,9 +171,9 @@ def test_multi_input_join_by_seq():
         {"id": "src", "type": "testing.list", "config": {"items": [0, 1, 2, 3, 4, 5]}},
         {"id": "evens", "type": "test.evens", "inputs": {"in": "src.out"}},
         {"id": "add", "type": "test.add", "inputs": {"a": "src.out", "b": "evens.out"}},
-        {"id": "sink", "type": "testing.collect", "config": {"bucket": "b"}, "inputs": {"in": "add.out"}}]}
-    result = build_graph(spec, extra_types=EXTRA).run()
-    got = CollectSink.buckets["b"]
+        {"id": "sink", "type": "testing.collect", "inputs": {"in": "add.out"}}]}
+    result = run_graph(spec, extra_types=EXTRA)
+    got = result.packets
     assert [(p.seq, p.value) for p in got] == [(0, 0), (2, 4), (4, 8)]
     add = result.stats.nodes["add"]
     assert add.unjoined == 2  # a's seq 1 and 3, passed over for b's later heads
@@ -189,9 +184,9 @@ def test_side_input_sees_latest_value_without_joining():
     spec = {"version": 1, "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": [10, Pause(0.05), 11, Pause(0.05), 12]}},
         {"id": "h", "type": "test.hint", "inputs": {"in": "src.out", "hint": "src.out"}},
-        {"id": "sink", "type": "testing.collect", "config": {"bucket": "b"}, "inputs": {"in": "h.out"}}]}
-    build_graph(spec, extra_types=EXTRA).run()
-    values = [p.value for p in CollectSink.buckets["b"]]
+        {"id": "sink", "type": "testing.collect", "inputs": {"in": "h.out"}}]}
+    result = run_graph(spec, extra_types=EXTRA)
+    values = [p.value for p in result.packets]
     assert [v[0] for v in values] == [10, 11, 12]
     # the side input was fed by the same emit, so by each later packet it holds a value
     assert values[2][1] in (11, 12)
@@ -202,24 +197,24 @@ def test_side_input_may_close_a_feedback_loop():
         {"id": "src", "type": "testing.list", "config": {"items": [1, 2, 3]}},
         {"id": "h", "type": "test.hint", "inputs": {"in": "src.out", "hint": "d.out"}},
         {"id": "d", "type": "util.delay", "inputs": {"in": "h.out"}},
-        {"id": "sink", "type": "testing.collect", "config": {"bucket": "b"}, "inputs": {"in": "d.out"}}]}
-    result = build_graph(spec, extra_types=EXTRA).run()
+        {"id": "sink", "type": "testing.collect", "inputs": {"in": "d.out"}}]}
+    result = run_graph(spec, extra_types=EXTRA)
     assert result.exit_code == 0
-    assert [p.value[0] for p in CollectSink.buckets["b"]] == [1, 2, 3]
+    assert [p.value[0] for p in result.packets] == [1, 2, 3]
 
 
 def test_derived_packets_keep_seq_and_t():
     stamped = [Packet(i, 100 + i, 5.0 + i, "cam") for i in range(3)]
     spec = chain(2, {"id": "src", "type": "testing.list", "config": {"items": stamped}})
-    build_graph(spec, extra_types=EXTRA).run()
-    assert [(p.seq, p.t, p.source) for p in CollectSink.buckets["b"]] == [(100, 5.0, "cam"), (101, 6.0, "cam"),
+    result = run_graph(spec, extra_types=EXTRA)
+    assert [(p.seq, p.t, p.source) for p in result.packets] == [(100, 5.0, "cam"), (101, 6.0, "cam"),
                                                                          (102, 7.0, "cam")]
 
 
 def test_stats_content():
     spec = chain(1, {"id": "src", "type": "source.sine", "config": {"fps": 0, "count": 100}})
     spec["nodes"][1]["config"] = {"ms": 1}
-    result = build_graph(spec, extra_types=EXTRA).run()
+    result = run_graph(spec, extra_types=EXTRA)
     data = json.loads(result.stats.to_json())
     node = data["nodes"]["n0"]
     assert node["in"] == 100 and node["out"] == 100 and node["errors"] == 0 and node["dropped"] == 0
@@ -245,7 +240,7 @@ def test_stop_request_drains_and_closes_within_deadline():
     result = runtime.run()
     assert result.exit_code == 130
     assert time.monotonic() - started < 2.5
-    got = CollectSink.buckets["b"]
+    got = graph.nodes["sink"].received
     assert got and result.stats.nodes["sink"].packets_in == len(got) == result.stats.nodes["src"].packets_out
 
 
@@ -300,8 +295,8 @@ def test_count_error_from_a_helper_thread_with_on_error_stop_stops_the_graph():
     spec = {"version": 1, "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": list(range(5)), "fps": 50}},
         {"id": "h", "type": "test.helper_error", "inputs": {"in": "src.out"}, "on_error": "stop"},
-        {"id": "sink", "type": "testing.collect", "config": {"bucket": "b"}, "inputs": {"in": "h.out"}}]}
-    result = build_graph(spec, extra_types=[*EXTRA, HelperThreadError]).run()
+        {"id": "sink", "type": "testing.collect", "inputs": {"in": "h.out"}}]}
+    result = run_graph(spec, extra_types=[*EXTRA, HelperThreadError])
     assert result.exit_code == 1
     assert result.message == "node 'h' (test.helper_error): error: ValueError: listener broke (on_error: stop)"
     assert result.stats.nodes["h"].errors == 1
@@ -329,6 +324,6 @@ def test_open_is_told_which_inputs_are_connected():
         {"id": "src", "type": "testing.list", "config": {"items": [1, 2]}},
         {"id": "a", "type": "test.sees_wiring", "inputs": {"main": "src.out"}},
         {"id": "b", "type": "test.sees_wiring", "inputs": {"main": "src.out", "extra": "src.out"}},
-        {"id": "sink", "type": "testing.collect", "config": {"bucket": "w"}, "inputs": {"in": "b.out"}}]}
+        {"id": "sink", "type": "testing.collect", "inputs": {"in": "b.out"}}]}
     assert build_graph(spec, extra_types=[*EXTRA, SeesWiring]).run().exit_code == 0
     assert sorted(SeesWiring.seen, key=len) == [frozenset({"main"}), frozenset({"main", "extra"})]

@@ -4,16 +4,15 @@ import json
 
 import numpy as np
 
-from facegraph.engine import build_graph
 from facegraph.engine.packet import Packet
 from facegraph.engine.stats import GraphStats, LatencyRecorder, NodeStats
-from facegraph.engine.testing import TESTING_TYPES, CollectSink
+from facegraph.engine.testing import TESTING_TYPES, run_graph
 from facegraph.engine.values import Weights
 from tests.plugins.iohelpers import write_video
 
 
 def e2e(spec):
-    result = build_graph(spec, extra_types=TESTING_TYPES).run()
+    result = run_graph(spec, extra_types=TESTING_TYPES)
     assert result.exit_code == 0, result.message
     return result, result.stats.to_dict()["nodes"]["out"]["end_to_end_ms"]
 
@@ -56,9 +55,9 @@ def test_packets_keep_the_flag_and_explicit_stamps_are_not_captures():
     spec = {"version": 1, "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": stamped}},
         {"id": "mid", "type": "util.delay", "inputs": {"in": "src.out"}},
-        {"id": "out", "type": "testing.collect", "config": {"bucket": "flags"}, "inputs": {"in": "mid.out"}}]}
-    result = build_graph(spec, extra_types=TESTING_TYPES).run()
-    assert [p.captured for p in CollectSink.buckets.pop("flags")] == [False, False, True]
+        {"id": "out", "type": "testing.collect", "inputs": {"in": "mid.out"}}]}
+    result = run_graph(spec, extra_types=TESTING_TYPES)
+    assert [p.captured for p in result.packets] == [False, False, True]
     assert result.stats.nodes["out"].end_to_end.count == 1   # t = 7.0 on the monotonic clock: hours ago
 
 

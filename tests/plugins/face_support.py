@@ -70,21 +70,3 @@ def write_clip(path: Path, frames: list[np.ndarray], fps: float = 30.0) -> Path:
 def inter_ocular(points: np.ndarray) -> float:
     """Distance between the iris centres (landmarks 468 and 473), in the points' units."""
     return float(np.linalg.norm(points[468, :2] - points[473, :2]))
-
-
-def run_face_graph(frames: list, nodes: list[dict], tap: str, mode: str = "offline", item_type: str = "Frame"):
-    """Run frames from a ListSource (id `src`, port `out`) through `nodes`; return (values at `tap`, result).
-
-    Frames are stamped t = seq / 30 s (as a 30 fps file would be), so smoothing is deterministic.
-    """
-    from facegraph.engine import Packet, build_graph
-    from facegraph.engine.testing import TESTING_TYPES, CollectSink
-
-    bucket = f"face-{id(nodes)}-{tap}"
-    spec = {"version": 1, "mode": mode, "nodes": [
-        {"id": "src", "type": "testing.list",
-         "config": {"items": [Packet(f, i, i / 30, "src") for i, f in enumerate(frames)], "type": item_type}},
-        *nodes,
-        {"id": "sink", "type": "testing.collect", "config": {"bucket": bucket}, "inputs": {"in": tap}}]}
-    result = build_graph(spec, extra_types=TESTING_TYPES).run()
-    return [p.value for p in CollectSink.buckets.pop(bucket, [])], result

@@ -1,31 +1,11 @@
-"""Helpers for the filter tests: run one node on packets with controlled stamps."""
+"""Values for the filter tests: Weights, poses and Expressions (run them with facegraph.engine.testing)."""
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 
-from facegraph.engine import Packet, build_graph
 from facegraph.engine.face_values import Expression, FaceExpression, Pose
-from facegraph.engine.testing import TESTING_TYPES, CollectSink
 from facegraph.engine.values import Weights
-
-_ids = itertools.count()
-
-
-def run_stamped(type_name: str, config: dict, values: list, times: list[float] | None = None, fps: float = 30.0,
-                input_type: str = "Any", mode: str = "offline", on_error: str = "continue"):
-    """Send `values` (seq 0.., t = times or seq / fps) through one node; returns (packets out, result)."""
-    times = times if times is not None else [i / fps for i in range(len(values))]
-    items = [Packet(v, i, t, "src") for i, (v, t) in enumerate(zip(values, times))]
-    bucket = f"filters-{next(_ids)}"
-    spec = {"version": 1, "mode": mode, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": items, "type": input_type}},
-        {"id": "node", "type": type_name, "config": config, "inputs": {"in": "src.out"}, "on_error": on_error},
-        {"id": "sink", "type": "testing.collect", "config": {"bucket": bucket}, "inputs": {"in": "node.out"}}]}
-    result = build_graph(spec, extra_types=TESTING_TYPES).run()
-    return CollectSink.buckets.pop(bucket, []), result
 
 
 def weights(mapping: dict, face: bool = True) -> Weights:

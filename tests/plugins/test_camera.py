@@ -12,7 +12,7 @@ import pytest
 
 from facegraph.plugins.sources.camera import list_devices
 
-from .iohelpers import Running, collect_spec, frame_level, write_video
+from .iohelpers import frame_level, write_video
 
 
 def camera(device, **config):
@@ -56,9 +56,8 @@ def test_bad_fourcc_is_a_validation_error(cli, write_graph):
 
 def test_capture_path_delivers_bgr_frames_and_logs_granted_mode(tmp_path, caplog):
     path = write_video(tmp_path / "cam.avi", 30, size=(64, 48))
-    spec, bucket = collect_spec(camera(str(path), backend="any", width=64, height=48, fourcc="MJPG"), "cam.frame")
     with caplog.at_level(logging.INFO, logger="facegraph"):
-        running = Running(spec, bucket)
+        running = Running(camera(str(path), backend="any", width=64, height=48, fourcc="MJPG"), "cam.frame")
         running.wait_for(lambda: len(running.packets) >= 10)
         assert running.stop().exit_code == 0
     packets = running.packets
@@ -71,9 +70,8 @@ def test_capture_path_delivers_bgr_frames_and_logs_granted_mode(tmp_path, caplog
 
 def test_device_vanishing_mid_run_is_retried_and_resumes(tmp_path, caplog):
     path = write_video(tmp_path / "cam.avi", 30)
-    spec, bucket = collect_spec(camera(str(path), backend="any", retry_max=0.1), "cam.frame", capacity=1, ms=20)
     caplog.set_level(logging.DEBUG, logger="facegraph")
-    running = Running(spec, bucket)
+    running = Running(camera(str(path), backend="any", retry_max=0.1), "cam.frame", capacity=1, ms=20)
     running.wait_for(lambda: len(running.packets) >= 1)
     os.rename(path, tmp_path / "unplugged.avi")  # the open capture keeps reading to its end, then loses it
 
@@ -98,6 +96,7 @@ def test_device_vanishing_mid_run_is_retried_and_resumes(tmp_path, caplog):
 from facegraph.plugins.sources import camera as camera_module  # noqa: E402
 from facegraph.plugins.sources import camera_backends  # noqa: E402
 from facegraph.plugins.sources.camera_backends import BackendError, plan, probe  # noqa: E402
+from facegraph.engine.testing import Running
 
 
 @pytest.mark.parametrize("platform, backend, api, must_exist", [
@@ -153,8 +152,7 @@ def test_index_on_windows_and_macos_runs_the_capture_path_without_dev(tmp_path, 
     monkeypatch.setattr(sys, "platform", platform)
     RecordingCapture.calls = []
     monkeypatch.setattr(camera_module.cv2, "VideoCapture", RecordingCapture(path))
-    spec, bucket = collect_spec(camera(0), "cam.frame")
-    running = Running(spec, bucket)
+    running = Running(camera(0), "cam.frame")
     running.wait_for(lambda: len(running.packets) >= 5)
     assert running.stop().exit_code == 0
     assert RecordingCapture.calls[0] == (0, api)
@@ -181,8 +179,7 @@ def test_no_camera_at_an_index_on_windows_is_one_line(cli, write_graph, monkeypa
 
 def test_default_backend_reads_a_video_file_through_the_same_capture_path(tmp_path):
     path = write_video(tmp_path / "cam.avi", 12, size=(64, 48))
-    spec, bucket = collect_spec(camera(str(path)), "cam.frame")   # backend auto: a path -> OpenCV chooses
-    running = Running(spec, bucket)
+    running = Running(camera(str(path)), "cam.frame")   # backend auto: a path -> OpenCV chooses
     running.wait_for(lambda: len(running.packets) >= 5)
     assert running.stop().exit_code == 0
     assert [frame_level(p.value) for p in running.packets[:5]] == list(range(5))

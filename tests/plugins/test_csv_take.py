@@ -9,8 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from facegraph.engine import build_graph
-from facegraph.engine.testing import TESTING_TYPES
+from facegraph.engine.testing import run_node
 from facegraph.engine.values import Weights
 
 from .test_osc import ARKIT
@@ -28,13 +27,6 @@ LLF_HEADER = (
     "LeftEyeYaw,LeftEyePitch,LeftEyeRoll,RightEyeYaw,RightEyePitch,RightEyeRoll")
 
 
-def run_csv(items, **config):
-    spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": items, "type": "Weights"}},
-        {"id": "csv", "type": "sink.csv", "inputs": {"weights": "src.out"}, "config": config}]}
-    return build_graph(spec, extra_types=TESTING_TYPES).run()
-
-
 def weights(names, values):
     return Weights(tuple(names), np.asarray(values, np.float32))
 
@@ -44,7 +36,7 @@ def test_plain_take_columns_frame_time_values(tmp_path):
     path = tmp_path / "takes" / "a.csv"
     items = [Packet(weights(["jawOpen", "smile"], [0.25 * i, 1 - 0.25 * i]), 10 + i, 100.0 + i / 30, "s")
              for i in range(4)]
-    result = run_csv(items, path=str(path))
+    result = run_node("sink.csv", {"path": str(path)}, items, input_type="Weights")
     assert result.exit_code == 0
     lines = path.read_text().splitlines()
     assert lines[0] == "frame,time,jawOpen,smile"
@@ -56,7 +48,7 @@ def test_a_name_with_a_comma_or_quote_stays_one_column(tmp_path):
 
     path = tmp_path / "q.csv"
     names = ["mouth,left", 'say "ah"', "plain"]
-    assert run_csv([weights(names, [0.1, 0.2, 0.3])], path=str(path)).exit_code == 0
+    assert run_node("sink.csv", {"path": str(path)}, [weights(names, [0.1, 0.2, 0.3])], input_type="Weights").exit_code == 0
     rows = list(csv.reader(path.open(newline="")))
     assert rows[0] == ["frame", "time", *names] and len(rows[1]) == 5
 
@@ -65,8 +57,8 @@ def test_reordered_names_are_mapped_and_bad_packets_refused(tmp_path):
     path = tmp_path / "a.csv"
     items = [weights(["a", "b"], [0.1, 0.2]), weights(["b", "a"], [0.4, 0.3]),
              weights(["a", "c"], [0.5, 0.5]), weights(["a", "b"], [float("nan"), 0.1]), weights(["a", "b"], [1, 1])]
-    result = run_csv(items, path=str(path))
-    assert result.stats.nodes["csv"].errors == 2
+    result = run_node("sink.csv", {"path": str(path)}, items, input_type="Weights")
+    assert result.stats.nodes["node"].errors == 2
     rows = [line.split(",") for line in path.read_text().splitlines()[1:]]
     assert [r[0] for r in rows] == ["0", "1", "4"]
     assert rows[1][2:] == ["0.300000", "0.400000"]
@@ -109,7 +101,7 @@ def test_livelinkface_layout_maps_arkit_names_by_name(tmp_path):
     rng = np.random.default_rng(3)
     frames = [rng.random(52).astype(np.float32) for _ in range(40)]
     items = [Packet(Weights(tuple(ARKIT), v), i, 5.0 + i / 60, "s") for i, v in enumerate(frames)]
-    assert run_csv(items, path=str(path), format="livelinkface", timecode="zero").exit_code == 0
+    assert run_node("sink.csv", {"path": str(path), "format": "livelinkface", "timecode": "zero"}, items, input_type="Weights").exit_code == 0
     header, rows, seconds = read_like_epic(path)
     assert ",".join(header) == LLF_HEADER
     assert all(r[1] == "61" for r in rows)
@@ -124,7 +116,7 @@ def test_livelinkface_layout_maps_arkit_names_by_name(tmp_path):
 def test_livelinkface_wallclock_timecode_is_time_of_day(tmp_path):
     from datetime import datetime
     path = tmp_path / "t.csv"
-    run_csv([weights(["jawOpen"], [0.5])], path=str(path), format="livelinkface", fps=30)
+    run_node("sink.csv", {"path": str(path), "format": "livelinkface", "fps": 30}, [weights(["jawOpen"], [0.5])], input_type="Weights")
     now = datetime.now()
     _, _, seconds = read_like_epic(path)
     diff = (seconds[0] - (now.hour * 3600 + now.minute * 60 + now.second)) % 86400

@@ -10,9 +10,9 @@ import pytest
 from facegraph.engine import GraphError, Input, Node, build_graph
 from facegraph.engine.face_values import Expression, FaceLandmarks, Landmarks
 from facegraph.engine.ports import EXPRESSION
-from facegraph.engine.testing import TESTING_TYPES
+from facegraph.engine.testing import TESTING_TYPES, run_graph, source, stamped
 from facegraph.plugins.face.blendshapes import NAMES
-from tests.plugins.face_support import model_ready, portrait, rotate, run_face_graph
+from tests.plugins.face_support import model_ready, portrait, rotate
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -25,8 +25,9 @@ NODES = [{"id": "mesh", "type": "landmarks.facemesh", "inputs": {"frame": "src.o
 
 
 def expressions(frames):
-    values, result = run_face_graph(frames, NODES, "expr.expression")
-    assert result.exit_code == 0
+    run = run_graph([source("src", stamped(frames), "Frame"), *NODES], "expr.expression")
+    values = run.values
+    assert run.exit_code == 0
     return values
 
 
@@ -65,11 +66,11 @@ def test_json_form_is_the_documented_one():
 def test_empty_landmarks_give_an_empty_expression_and_bad_ones_are_counted():
     empty = Landmarks((), (640, 480))
     bad = Landmarks((FaceLandmarks(np.zeros((68, 3)), 1.0),), (640, 480))
-    values, result = run_face_graph([empty, bad, empty], [
-        {"id": "expr", "type": "regressor.blendshapes", "inputs": {"landmarks": "src.out"}}], "expr.expression",
-        item_type="Landmarks")
+    run = run_graph([source("src", stamped([empty, bad, empty]), "Landmarks"), 
+        {"id": "expr", "type": "regressor.blendshapes", "inputs": {"landmarks": "src.out"}}], "expr.expression")
+    values = run.values
     assert [v.faces for v in values] == [(), ()]
-    assert result.stats.nodes["expr"].errors == 1
+    assert run.stats.nodes["expr"].errors == 1
 
 
 class NeedsDeep3D(Node):

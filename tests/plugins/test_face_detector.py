@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from facegraph.engine.face_values import Faces
-from tests.plugins.face_support import model_ready, portrait, run_face_graph, two_faces
+from facegraph.engine.testing import run_graph, source, stamped
+from tests.plugins.face_support import model_ready, portrait, two_faces
 
 pytestmark = pytest.mark.usefixtures("model")
 
@@ -18,10 +19,12 @@ def model():
 
 
 def detect(frames, **config):
-    values, result = run_face_graph(frames, [
-        {"id": "det", "type": "detector.blazeface", "inputs": {"frame": "src.out"}, "config": config}], "det.faces")
-    assert result.exit_code == 0
-    return values, result
+    run = run_graph([source("src", stamped(frames), "Frame"),
+                     {"id": "det", "type": "detector.blazeface", "inputs": {"frame": "src.out"}, "config": config}],
+                    "det.faces")
+    values = run.values
+    assert run.exit_code == 0
+    return values, run
 
 
 def test_finds_the_portrait_face_with_keypoints_in_order():

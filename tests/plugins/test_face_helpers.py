@@ -147,11 +147,10 @@ def test_geometry_reader_accepts_packed_and_unpacked_fields():
     np.testing.assert_allclose(face.weights, [0, 0, 0.25])
 
 
+@pytest.mark.requires_model
 def test_canonical_face_from_the_bundle():
     from facegraph.plugins.face import bundle
-    from tests.plugins.face_support import model_ready
 
-    model_ready()
     face = geometry.parse_canonical_face(bundle.member("", bundle.GEOMETRY))
     assert face.vertices.shape == (468, 3) and face.triangles.shape == (898, 3)
     assert np.count_nonzero(face.weights) == 33

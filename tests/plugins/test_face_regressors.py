@@ -20,7 +20,8 @@ from facegraph.engine import build_graph
 from facegraph.engine.errors import FacegraphError
 from facegraph.plugins.face import deep3d, tddfa
 from facegraph.plugins.face.pipeline import FaceLandmarker
-from tests.plugins.face_support import model_ready, on_canvas, portrait, run_face_graph
+from facegraph.engine.testing import run_graph, source, stamped
+from tests.plugins.face_support import model_ready, on_canvas, portrait
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -78,7 +79,8 @@ def test_deep3d_coefficients_and_pose_from_a_constant_model(tmp_path):
     nodes = [{"id": "mesh", "type": "landmarks.facemesh", "inputs": {"frame": "src.out"}},
              {"id": "reg", "type": "regressor.deep3d", "config": {"model": path},
               "inputs": {"frame": "src.out", "landmarks": "mesh.landmarks"}}]
-    (expr,), result = run_face_graph([portrait()], nodes, "reg.expression")
+    run = run_graph([source("src", stamped([portrait()]), "Frame"), *nodes], "reg.expression")
+    (expr,) = run.values
     face = expr.faces[0]
     assert expr.regressor == "deep3d.exp64" and face.names[0] == "exp_00" and len(face.names) == 64
     np.testing.assert_allclose(face.values, bias[80:144], atol=1e-6)
@@ -95,9 +97,10 @@ def test_deep3d_random_weights_run_per_face(tmp_path):
              {"id": "reg", "type": "regressor.deep3d", "config": {"model": path},
               "inputs": {"frame": "src.out", "landmarks": "mesh.landmarks"}}]
     blank = np.full((300, 300, 3), 90, np.uint8)
-    values, result = run_face_graph([portrait(), blank], nodes, "reg.expression")
+    run = run_graph([source("src", stamped([portrait(), blank]), "Frame"), *nodes], "reg.expression")
+    values = run.values
     assert [len(v.faces) for v in values] == [1, 0]
-    assert np.isfinite(values[0].faces[0].values).all() and result.stats.nodes["reg"].errors == 0
+    assert np.isfinite(values[0].faces[0].values).all() and run.stats.nodes["reg"].errors == 0
 
 
 @pytest.mark.parametrize("node_type, size, outputs, wrong, message", [
@@ -152,7 +155,7 @@ def test_tddfa_denormalises_and_decodes_pose(tmp_path):
     nodes = [{"id": "det", "type": "detector.blazeface", "inputs": {"frame": "src.out"}},
              {"id": "reg", "type": "regressor.tddfa", "config": {"model": path, "mean_std": str(stats)},
               "inputs": {"frame": "src.out", "faces": "det.faces"}}]
-    (expr,), _ = run_face_graph([portrait()], nodes, "reg.expression")
+    (expr,) = run_graph([source("src", stamped([portrait()]), "Frame"), *nodes], "reg.expression").values
     face = expr.faces[0]
     assert expr.regressor == "tddfa.exp10" and len(face.names) == 10
     np.testing.assert_allclose(face.values, params[52:62], atol=1e-5)

@@ -8,12 +8,12 @@ import pytest
 from pythonosc.udp_client import SimpleUDPClient
 
 from facegraph.engine import GraphError, Packet, build_graph
-from facegraph.engine.node import NodeContext
 from facegraph.engine.runtime import StartError
 from facegraph.plugins.filters import calibration_store as store
 from facegraph.plugins.filters.calibrate import Calibrate, Calibrator
+from facegraph.engine.testing import open_node, run_node, stamped
 
-from .filter_support import expression, pose, run_stamped, weights
+from .filter_support import expression, pose, weights
 
 
 def test_calibrator_maps_neutral_to_zero_and_observed_range_to_one():
@@ -27,44 +27,44 @@ def test_calibrator_maps_neutral_to_zero_and_observed_range_to_one():
     assert signed(np.array([-0.3, 0.2, -0.5])) == pytest.approx([-1.0, 0.1, -0.5])  # unmoved: offset only
 
 
-def graph_run(tmp_path, config, values, **kw):
-    return run_stamped("filter.calibrate", {"dir": str(tmp_path), **config}, values, **kw)
+def graph_run(tmp_path, config, values):
+    return run_node("filter.calibrate", {"dir": str(tmp_path), **config}, stamped(values))
 
 
 def test_capture_saves_then_a_later_run_loads_it_by_name(tmp_path):
     neutral = [weights({"a": 0.2 + d, "b": 0.1 - d}) for d in (-0.01, 0.0, 0.01)]
     extremes = [weights({"a": 0.7, "b": 0.1}), weights({"a": 0.5, "b": 0.6})]
     after = [weights({"a": 0.45, "b": 0.35})]
-    out, result = graph_run(tmp_path, {"name": "alice", "capture": True, "frames": 3, "range_frames": 2},
+    run = graph_run(tmp_path, {"name": "alice", "capture": True, "frames": 3, "range_frames": 2},
                             neutral + extremes + after)
-    assert result.exit_code == 0
-    assert out[0].value.as_dict() == pytest.approx({"a": 0.19, "b": 0.11})          # raw while capturing
-    assert out[-1].value.as_dict() == pytest.approx({"a": 0.5, "b": 0.5})            # calibrated after
+    assert run.exit_code == 0
+    assert run.packets[0].value.as_dict() == pytest.approx({"a": 0.19, "b": 0.11})          # raw while capturing
+    assert run.packets[-1].value.as_dict() == pytest.approx({"a": 0.5, "b": 0.5})            # calibrated after
     saved = json.loads((tmp_path / "alice.json").read_text())
     assert saved["names"] == ["a", "b"] and saved["frames"] == 3 and saved["stream"] == "Weights"
     assert saved["neutral"] == pytest.approx([0.2, 0.1]) and saved["max"] == pytest.approx([0.7, 0.6])
     # the default (auto) uses the saved calibration from the first packet on
-    out, _ = graph_run(tmp_path, {"name": "alice"}, after)
+    out = graph_run(tmp_path, {"name": "alice"}, after).packets
     assert out[0].value.as_dict() == pytest.approx({"a": 0.5, "b": 0.5})
-    out, _ = graph_run(tmp_path, {"name": "alice", "capture": False}, after)
+    out = graph_run(tmp_path, {"name": "alice", "capture": False}, after).packets
     assert out[0].value.as_dict() == pytest.approx({"a": 0.5, "b": 0.5})
 
 
 def test_auto_captures_when_nothing_is_saved_and_default_folder_is_the_data_dir(tmp_path, monkeypatch):
     monkeypatch.setenv("FACEGRAPH_DATA_DIR", str(tmp_path / "data"))
-    out, _ = run_stamped("filter.calibrate", {"frames": 2}, [weights({"a": 0.2})] * 2 + [weights({"a": 0.6})])
+    out = run_node("filter.calibrate", {"frames": 2}, stamped([weights({"a": 0.2})] * 2 + [weights({"a": 0.6})])).packets
     assert (tmp_path / "data" / "calibrations" / "default.json").exists()
     assert out[-1].value.values[0] == pytest.approx(0.5)                             # (0.6-0.2)/(1-0.2)
 
 
 def test_names_that_do_not_match_stop_the_graph_with_one_clear_line(tmp_path):
     store.save(store.Calibration("bob", ("a", "b"), (0.1, 0.1), (1.0, 1.0)), tmp_path)
-    out, result = graph_run(tmp_path, {"name": "bob"}, [weights({"a": 0.5, "c": 0.5})])
-    assert result.exit_code == 1 and out == []
-    assert "node 'node' (filter.calibrate): calibration 'bob'" in result.message
-    assert "the stream has 1 name(s) it lacks: c" in result.message
-    assert "it has 1 name(s) the stream lacks: b" in result.message
-    assert "--set node.capture=true" in result.message and "\n" not in result.message
+    run = graph_run(tmp_path, {"name": "bob"}, [weights({"a": 0.5, "c": 0.5})])
+    assert run.exit_code == 1 and run.packets == []
+    assert "node 'node' (filter.calibrate): calibration 'bob'" in run.message
+    assert "the stream has 1 name(s) it lacks: c" in run.message
+    assert "it has 1 name(s) the stream lacks: b" in run.message
+    assert "--set node.capture=true" in run.message and "\n" not in run.message
 
 
 def test_missing_or_broken_files_fail_at_start(tmp_path):
@@ -95,7 +95,7 @@ def test_config_errors(config, message):
 def test_expression_calibrates_every_face_and_keeps_pose(tmp_path):
     head = pose(yaw=12.0)
     values = [expression({"jawOpen": 0.2}, head)] * 2 + [expression({"jawOpen": 0.6}, head)]
-    out, _ = graph_run(tmp_path, {"frames": 2}, values)
+    out = graph_run(tmp_path, {"frames": 2}, values).packets
     face = out[-1].value.faces[0]
     assert face.values[0] == pytest.approx(0.5) and face.pose.yaw == pytest.approx(12.0)
     assert json.loads((tmp_path / "default.json").read_text())["stream"] == "Expression[test]"
@@ -103,9 +103,7 @@ def test_expression_calibrates_every_face_and_keeps_pose(tmp_path):
 
 def test_osc_message_on_the_local_port_starts_a_new_capture(tmp_path):
     store.save(store.Calibration("default", ("a",), (0.0,), (1.0,)), tmp_path)
-    cfg = Calibrate.config_schema.validate({"dir": str(tmp_path), "frames": 2, "osc_port": 0})
-    node = Calibrate("cal", cfg)
-    node.open(NodeContext("cal", "live", lambda: False, lambda s: True))
+    node, _ = open_node(Calibrate, {"dir": str(tmp_path), "frames": 2, "osc_port": 0}, "live")
     try:
         assert node.trigger.listener.server.server_address[0] == "127.0.0.1"
         packet = lambda v, seq: {"in": Packet(weights({"a": v}), seq, seq / 30, "src")}  # noqa: E731

@@ -1,16 +1,13 @@
 """filter.hold: hold / ease / return timings in packet time, no-face packets, and silence (watchdog)."""
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
-from facegraph.engine import Packet, build_graph
-from facegraph.engine.node import NodeContext
-from facegraph.engine.testing import TESTING_TYPES, CollectSink, Pause
+from facegraph.engine import Packet
+from facegraph.engine.testing import Pause, open_node, run_node, stamped
 from facegraph.plugins.filters.hold import Hold, HoldState, is_held
 
-from .filter_support import NO_FACE, expression, pose, run_stamped, weights
+from .filter_support import NO_FACE, expression, pose, weights
 
 
 def a(value):
@@ -47,16 +44,16 @@ def test_hold_node_on_no_face_weights_and_expression():
     config = {"hold_ms": 100, "ease_ms": 100, "return_ms": 0, "curve": "linear"}
     values = [weights({"a": 0.6}), weights({"a": 0.0}, face=False), weights({"a": 0.0}, face=False),
               weights({"a": 0.0}, face=False), weights({"a": 0.3})]
-    out, result = run_stamped("filter.hold", config, values, times=[0.0, 0.1, 0.15, 0.3, 0.31])
-    got = [round(a(p.value), 4) for p in out]
+    run = run_node("filter.hold", config, stamped(values, [0.0, 0.1, 0.15, 0.3, 0.31]))
+    got = [round(a(p.value), 4) for p in run.packets]
     assert got == [0.6, 0.6, 0.3, 0.0, 0.3]
-    assert [p.t for p in out] == [0.0, 0.1, 0.15, 0.3, 0.31]   # answers carry the no-face packets' stamps
-    assert all(p.value.face for p in out) and [is_held(p.value) for p in out] == [False, True, True, True, False]
-    assert result.stats.nodes["node"].errors == 0
+    assert [p.t for p in run.packets] == [0.0, 0.1, 0.15, 0.3, 0.31]   # answers carry the no-face packets' stamps
+    assert all(p.value.face for p in run.packets) and [is_held(p.value) for p in run.packets] == [False, True, True, True, False]
+    assert run.stats.nodes["node"].errors == 0
 
     head = pose(yaw=20.0, roll=10.0)
     values = [expression({"jawOpen": 1.0}, head), NO_FACE, NO_FACE]
-    out, _ = run_stamped("filter.hold", config, values, times=[0.0, 0.15, 0.5])
+    out = run_node("filter.hold", config, stamped(values, [0.0, 0.15, 0.5])).packets
     eased = out[1].value.faces[0]
     assert eased.values[0] == pytest.approx(0.5) and eased.pose.yaw == pytest.approx(10.0)
     assert eased.pose.roll == pytest.approx(5.0)
@@ -67,22 +64,20 @@ def test_hold_node_on_no_face_weights_and_expression():
 
 
 def test_no_face_before_any_face_passes_through():
-    out, _ = run_stamped("filter.hold", {}, [NO_FACE, weights({"a": 0.0}, face=False)])
+    out = run_node("filter.hold", {}, stamped([NO_FACE, weights({"a": 0.0}, face=False)])).packets
     assert out[0].value is NO_FACE or out[0].value.faces == ()
     assert out[1].value.face is False
 
 
-def hold_node(config, clock):
-    cfg = Hold.config_schema.validate(config)
-    node = Hold("h", cfg)
+def hold_node(config, clock, mode="offline"):
+    node, emitted = open_node(Hold, config, mode, clock)
     node.clock = clock
-    node.open(NodeContext("h", "offline", lambda: False, lambda s: True))  # offline: no watchdog thread
-    return node
+    return node, emitted
 
 
 def test_silence_is_detected_on_the_arrival_clock_and_stamped_on_the_stream_clock():
     now = [100.0]
-    node = hold_node({"hold_ms": 100, "ease_ms": 200, "curve": "linear", "silence_ms": 50}, lambda: now[0])
+    node, _ = hold_node({"hold_ms": 100, "ease_ms": 200, "curve": "linear", "silence_ms": 50}, lambda: now[0])
     node.process({"in": Packet(weights({"a": 1.0}), 7, 5.0, "src")})   # stream clock 5.0, arrives at 100.0
     assert node.check_silence(100.04) is None                          # not silent long enough
     seq, t, value = node.check_silence(100.06)
@@ -99,31 +94,42 @@ def test_silence_is_detected_on_the_arrival_clock_and_stamped_on_the_stream_cloc
     node.close()
 
 
-def test_watchdog_emits_while_the_input_is_silent_in_live_mode():
-    first = Packet(weights({"a": 1.0}), 0, 0.0, "src")
-    spec = {"version": 1, "mode": "live", "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [weights({"a": 1.0}), Pause(1.0),
-                                                                   weights({"a": 1.0})], "type": "Weights"}},
-        {"id": "h", "type": "filter.hold", "inputs": {"in": "src.out"},
-         "config": {"hold_ms": 0, "ease_ms": 200, "return_ms": 0, "silence_ms": 100, "silence_fps": 50}},
-        {"id": "c", "type": "testing.collect", "config": {"bucket": "watch"},
-         "inputs": {"in": {"from": "h.out", "policy": "block"}}}]}
-    result = build_graph(spec, extra_types=TESTING_TYPES).run()
-    assert result.exit_code == 0 and first.seq == 0
-    packets = CollectSink.buckets.pop("watch")
-    synthetic = [p for p in packets if is_held(p.value)]
+def test_the_watchdog_timer_re_emits_after_the_silence_timeout_and_goes_quiet_at_neutral():
+    now = [0.0]
+    node, emitted = hold_node({"hold_ms": 125, "ease_ms": 125, "curve": "linear", "silence_ms": 125,
+                               "silence_fps": 16}, lambda: now[0], mode="live")
+    timers = node.ctx.timers
+    node.process({"in": Packet(weights({"a": 1.0}), 3, 50.0, "src")})
+    for tick in range(1, 7):                       # the runtime fires the timer every 1/16 s
+        now[0] = tick / 16
+        timers.run_due(now[0])
+    assert [(p.seq, p.t, a(p.value)) for p in emitted] == [
+        (4, 50.125, 1.0), (5, 50.1875, 0.5), (6, 50.25, 0.0)]   # silent from 125 ms, then neutral once
+    assert all(is_held(p.value) for p in emitted)
+    node.process({"in": Packet(weights({"a": 1.0}), 4, 51.0, "src")})  # the face is back at 0.375 s
+    now[0] = 0.4375
+    timers.run_due(now[0])
+    assert len(emitted) == 3                                            # not silent again yet
+    now[0] = 0.5
+    timers.run_due(now[0])
+    assert [(p.seq, p.t) for p in emitted[3:]] == [(5, 51.125)]         # the watchdog is still on
+
+
+def test_watchdog_emits_while_the_input_is_silent_in_a_live_graph():
+    run = run_node("filter.hold", {"hold_ms": 0, "ease_ms": 200, "return_ms": 0, "silence_ms": 100,
+                                   "silence_fps": 50}, [weights({"a": 1.0}), Pause(1.0), weights({"a": 1.0})],
+                   mode="live")
+    assert run.exit_code == 0
+    synthetic = [p for p in run.packets if is_held(p.value)]
     assert len(synthetic) >= 2
     values = [a(p.value) for p in synthetic]
     assert values == sorted(values, reverse=True) and values[-1] == 0.0    # eased down to neutral
-    ts = [p.t for p in packets]
+    ts = [p.t for p in run.packets]
     assert ts == sorted(ts)
-    assert a(packets[-1].value) == 1.0 and not is_held(packets[-1].value)  # the face came back
-    assert result.stats.nodes["h"].packets_out == len(packets)
+    assert a(run.packets[-1].value) == 1.0 and not is_held(run.packets[-1].value)  # the face came back
+    assert run.stats.nodes["node"].packets_out == len(run.packets)
 
 
 def test_offline_graphs_never_invent_frames():
-    cfg = SimpleNamespace(**vars(Hold.config_schema.validate({})))
-    node = Hold("h", cfg)
-    node.open(NodeContext("h", "offline", lambda: False, lambda s: True))
-    assert node.watchdog is None
-    node.close()
+    node, _ = open_node(Hold, {}, "offline")
+    assert node.watchdog is None and not node.ctx.timers

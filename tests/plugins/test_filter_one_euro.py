@@ -7,32 +7,28 @@ import pytest
 
 from facegraph.engine import GraphError, Packet, build_graph
 from facegraph.engine.face_values import Expression, FaceExpression
-from facegraph.engine.node import NodeContext
-from facegraph.engine.testing import TESTING_TYPES, CollectSink
+from facegraph.engine.testing import TESTING_TYPES, open_node, run_graph, run_node, stamped
 from facegraph.plugins.filters.channels import MAX_TRACKS
 from facegraph.plugins.filters.one_euro import OneEuroFilter
 from facegraph.plugins.filters.measure import error, lag_frames, moving_average
 from facegraph.plugins.filters.smoothing import Ema, OneEuro
 
-from .filter_support import expression, pose, run_stamped, weights
+from .filter_support import expression, pose, weights
 
 
 def noisy_sine(freq: float, count: int = 900, noise: float = 0.05):
-    spec = {"version": 1, "nodes": [
-        {"id": "s", "type": "source.sine", "config": {"names": ["a", "b", "c"], "fps": 0, "count": count,
-                                                      "freq": freq, "noise": noise, "seed": 3}},
-        {"id": "c", "type": "testing.collect", "config": {"bucket": "sine"}, "inputs": {"in": "s.weights"}}]}
-    build_graph(spec, extra_types=TESTING_TYPES).run()
-    packets = CollectSink.buckets.pop("sine")
+    packets = run_graph([{"id": "s", "type": "source.sine", "config": {
+        "names": ["a", "b", "c"], "fps": 0, "count": count, "freq": freq, "noise": noise, "seed": 3}}],
+        "s.weights").packets
     n = np.arange(count)[:, None]
     clean = 0.5 + 0.5 * np.sin(2 * math.pi * freq * n / 30 + np.arange(3) * math.pi / 4)
     return [p.value for p in packets], clean
 
 
 def filtered(type_name, config, values):
-    out, result = run_stamped(type_name, config, values, input_type="Weights")
-    assert result.exit_code == 0
-    return np.stack([p.value.values for p in out]).astype(np.float64)
+    run = run_node(type_name, config, stamped(values), input_type="Weights")
+    assert run.exit_code == 0
+    return np.stack([p.value.values for p in run.packets]).astype(np.float64)
 
 
 def test_one_euro_defaults_reduce_jitter_with_bounded_lag():
@@ -53,7 +49,7 @@ def test_one_euro_defaults_reduce_jitter_with_bounded_lag():
 def test_one_euro_uses_packet_time_not_arrival():
     values = [weights({"a": 0.0})] + [weights({"a": 1.0})] * 5
     slow = filtered("filter.one_euro", {"beta": 0.0}, values)             # stamps 1/30 s apart
-    out, _ = run_stamped("filter.one_euro", {"beta": 0.0}, values, times=[i * 1.0 for i in range(6)])
+    out = run_node("filter.one_euro", {"beta": 0.0}, stamped(values, [i * 1.0 for i in range(6)])).packets
     fast = np.stack([p.value.values for p in out])
     # same packets, same arrival pattern; only the stamps differ: 1 s steps let the output settle
     assert fast[1, 0] > 0.85 and slow[1, 0] < 0.25
@@ -68,15 +64,15 @@ def test_one_euro_repeated_or_backward_time_keeps_output_and_names_reset():
     assert np.array_equal(f(np.array([5.0]), 0.1), first)
     assert np.array_equal(f(np.array([5.0]), 0.05), first)
     values = [weights({"a": 0.0}), weights({"a": 1.0}), weights({"b": 1.0, "c": 0.5})]
-    out, _ = run_stamped("filter.one_euro", {"beta": 0.0}, values)
+    out = run_node("filter.one_euro", {"beta": 0.0}, stamped(values)).packets
     assert out[2].value.values.tolist() == [1.0, 0.5]                                     # a new name set starts fresh
 
 
 def test_one_euro_pose_only_when_configured():
     values = [expression({"jawOpen": 0.0}, pose(0.0)), expression({"jawOpen": 1.0}, pose(30.0))]
-    plain, _ = run_stamped("filter.one_euro", {"beta": 0.0}, values)
+    plain = run_node("filter.one_euro", {"beta": 0.0}, stamped(values)).packets
     assert plain[1].value.faces[0].pose.yaw == pytest.approx(30.0)
-    smooth, _ = run_stamped("filter.one_euro", {"beta": 0.0, "pose": True, "pose_beta": 0.0}, values)
+    smooth = run_node("filter.one_euro", {"beta": 0.0, "pose": True, "pose_beta": 0.0}, stamped(values)).packets
     head = smooth[1].value.faces[0].pose
     assert 0.0 < head.yaw < 10.0
     assert smooth[1].value.faces[0].values[0] < 0.25
@@ -91,7 +87,7 @@ def test_ema_alpha_tau_and_config():
     np.testing.assert_allclose(out, [0.0, 0.25, 0.4375], rtol=1e-6)
     default = filtered("filter.ema", {}, values)[:, 0]
     np.testing.assert_allclose(default, [0.0, 0.5, 0.75], rtol=1e-6)
-    out, _ = run_stamped("filter.ema", {"tau": 0.1}, values, times=[0.0, 0.1, 0.3])
+    out = run_node("filter.ema", {"tau": 0.1}, stamped(values, [0.0, 0.1, 0.3])).packets
     got = [p.value.values[0] for p in out]
     expected_1 = 1 - math.exp(-1)
     np.testing.assert_allclose(got, [0.0, expected_1, expected_1 + (1 - expected_1) * (1 - math.exp(-2))],
@@ -113,8 +109,8 @@ def test_filters_refuse_other_port_types_before_running():
             {"id": "f", "type": "filter.one_euro", "inputs": {"in": "s.out"}},
             {"id": "o", "type": "sink.null", "inputs": {"in": "f.out"}}]}, extra_types=TESTING_TYPES)
     # and at run time, when an untyped upstream sends something else: a counted error
-    out, result = run_stamped("filter.one_euro", {}, ["not weights", weights({"a": 0.5})])
-    assert result.stats.nodes["node"].errors == 1 and len(out) == 1
+    run = run_node("filter.one_euro", {}, stamped(["not weights", weights({"a": 0.5})]))
+    assert run.stats.nodes["node"].errors == 1 and len(run.packets) == 1
 
 
 def test_output_type_follows_the_input_type():
@@ -127,7 +123,7 @@ def test_output_type_follows_the_input_type():
 
 
 def test_packets_keep_their_stamps():
-    out, _ = run_stamped("filter.one_euro", {}, [weights({"a": 0.1})] * 3, times=[5.0, 5.5, 6.0])
+    out = run_node("filter.one_euro", {}, stamped([weights({"a": 0.1})] * 3, [5.0, 5.5, 6.0])).packets
     assert [(p.seq, p.t) for p in out] == [(0, 5.0), (1, 5.5), (2, 6.0)]
     assert isinstance(out[0], Packet)
 
@@ -136,14 +132,13 @@ def test_faces_are_filtered_separately_even_when_they_share_a_track_id():
     def frame(a, b, ids=(0, 0)):
         return Expression((FaceExpression(("x",), [a], None, ids[0]), FaceExpression(("x",), [b], None, ids[1])))
 
-    out, _ = run_stamped("filter.one_euro", {"beta": 0.0}, [frame(0.0, 1.0), frame(0.0, 1.0)])
+    out = run_node("filter.one_euro", {"beta": 0.0}, stamped([frame(0.0, 1.0), frame(0.0, 1.0)])).packets
     assert [f.values[0] for f in out[1].value.faces] == [0.0, 1.0]   # no cross-talk between the two faces
 
 
 def test_states_of_long_gone_track_ids_are_dropped():
     values = [expression({"x": 0.5}, track_id=i) for i in range(MAX_TRACKS + 10)] + [expression({"x": 0.5})]
-    node = OneEuroFilter("f", OneEuroFilter.config_schema.validate({}))
-    node.open(NodeContext("f", "offline", lambda: False, lambda s: True))
+    node, _ = open_node(OneEuroFilter)
     for i, v in enumerate(values):
         node.process({"in": Packet(v, i, i / 30, "s")})
     assert len(node.filters) == MAX_TRACKS and len(node.sanitizer.good) == MAX_TRACKS
@@ -156,15 +151,15 @@ def test_a_nan_or_glitched_time_is_counted_and_never_poisons_the_output(kind):
     values = [weights({"a": v}) for v in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.0)]
     #        fine  NaN time   fine  1e12 glitch  back to normal  backwards a little  fine
     times = [0.0, math.nan, 0.1, 1e12, 0.2, 0.15, 0.3]
-    out, result = run_stamped(kind, config, values, times)
-    assert result.exit_code == 0
-    assert [p.seq for p in out] == [0, 2, 3, 4, 6]                 # the NaN and the slightly-back packets dropped
-    assert all(np.isfinite(p.value.values).all() for p in out)
-    assert result.stats.nodes["node"].errors == 3                   # NaN, the jump back from 1e12, 0.15 < 0.2
-    assert out[-1].value.values[0] > 0.6                            # still following the input, not frozen
+    run = run_node(kind, config, stamped(values, times))
+    assert run.exit_code == 0
+    assert [p.seq for p in run.packets] == [0, 2, 3, 4, 6]                 # the NaN and the slightly-back packets dropped
+    assert all(np.isfinite(p.value.values).all() for p in run.packets)
+    assert run.stats.nodes["node"].errors == 3                   # NaN, the jump back from 1e12, 0.15 < 0.2
+    assert run.packets[-1].value.values[0] > 0.6                            # still following the input, not frozen
 
 
 def test_a_long_pause_restarts_the_smoothing():
     values = [weights({"a": 0.0}), weights({"a": 0.0}), weights({"a": 1.0})]
-    out, result = run_stamped("filter.one_euro", {"beta": 0.0, "min_cutoff": 0.01}, values, [0.0, 0.033, 10.0])
-    assert out[-1].value.values[0] == 1.0 and result.stats.nodes["node"].errors == 0
+    run = run_node("filter.one_euro", {"beta": 0.0, "min_cutoff": 0.01}, stamped(values, [0.0, 0.033, 10.0]))
+    assert run.packets[-1].value.values[0] == 1.0 and run.stats.nodes["node"].errors == 0

@@ -5,8 +5,9 @@ import pytest
 
 from facegraph.engine import GraphError, build_graph
 from facegraph.plugins.filters.mirror import mirror_name, mirror_permutation
+from facegraph.engine.testing import run_node, stamped
 
-from .filter_support import expression, pose, run_stamped, weights
+from .filter_support import expression, pose, weights
 
 ARKIT = ["browDownLeft", "browDownRight", "browInnerUp", "browOuterUpLeft", "browOuterUpRight", "cheekPuff",
          "cheekSquintLeft", "cheekSquintRight", "eyeBlinkLeft", "eyeBlinkRight", "eyeLookDownLeft",
@@ -21,9 +22,9 @@ ARKIT = ["browDownLeft", "browDownRight", "browInnerUp", "browOuterUpLeft", "bro
 
 
 def remap(config, mapping):
-    out, result = run_stamped("filter.remap", config, [weights(mapping)])
-    assert result.exit_code == 0, result.message
-    return out[0].value.as_dict()
+    run = run_node("filter.remap", config, stamped([weights(mapping)]))
+    assert run.exit_code == 0, run.message
+    return run.packets[0].value.as_dict()
 
 
 def test_remap_pipeline_dead_zone_gain_offset_clamp():
@@ -71,7 +72,7 @@ def test_mirror_swaps_every_arkit_left_right_pair():
     for left, right in pairs:
         assert mirror_name(left) == right and mirror_name(right) == left
     values = {name: i / 100 for i, name in enumerate(ARKIT)}
-    out, _ = run_stamped("filter.mirror", {}, [weights(values)])
+    out = run_node("filter.mirror", {}, stamped([weights(values)])).packets
     got = out[0].value.as_dict()
     for left, right in pairs:
         assert got[left] == pytest.approx(values[right]) and got[right] == pytest.approx(values[left])
@@ -89,12 +90,12 @@ def test_mirror_other_conventions_and_explicit_pairs():
 
 def test_mirror_pose_yaw_and_roll_flip():
     head = pose(yaw=20.0, pitch=10.0, roll=-5.0)
-    out, _ = run_stamped("filter.mirror", {}, [expression({"eyeBlinkLeft": 1.0, "eyeBlinkRight": 0.0}, head)])
+    out = run_node("filter.mirror", {}, stamped([expression({"eyeBlinkLeft": 1.0, "eyeBlinkRight": 0.0}, head)])).packets
     face = out[0].value.faces[0]
     assert face.as_dict() == {"eyeBlinkLeft": 0.0, "eyeBlinkRight": 1.0}
     assert (face.pose.yaw, face.pose.pitch, face.pose.roll) == pytest.approx((-20.0, 10.0, 5.0))
     # the matrix is the mirrored one: the same as building it from the mirrored angles
     np.testing.assert_allclose(face.pose.rotation, pose(-20.0, 10.0, 5.0).rotation, atol=1e-5)
     assert face.pose.translation[0] == pytest.approx(-0.1)
-    kept, _ = run_stamped("filter.mirror", {"pose": False}, [expression({"a": 0.5}, head)])
+    kept = run_node("filter.mirror", {"pose": False}, stamped([expression({"a": 0.5}, head)])).packets
     assert kept[0].value.faces[0].pose.yaw == pytest.approx(20.0)

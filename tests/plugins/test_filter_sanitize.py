@@ -7,8 +7,9 @@ import pytest
 
 from facegraph.engine.face_values import Expression, FaceExpression, Pose
 from facegraph.plugins.filters.channels import Sanitizer
+from facegraph.engine.testing import run_node, stamped
 
-from .filter_support import expression, pose, run_stamped, weights
+from .filter_support import expression, pose, weights
 
 NODES = {
     "filter.one_euro": {}, "filter.ema": {}, "filter.remap": {}, "filter.mirror": {}, "filter.hold": {},
@@ -23,17 +24,17 @@ def test_non_finite_values_never_reach_the_sink(type_name, tmp_path):
         config["dir"] = str(tmp_path)
     values = [weights({"a": 0.4, "b": 0.2}), weights({"a": math.nan, "b": 0.3}),
               weights({"a": math.inf, "b": -math.inf}), weights({"a": 0.5, "b": 0.1})]
-    out, result = run_stamped(type_name, config, values, input_type="Weights")
-    assert result.exit_code == 0
-    assert out, "the node emitted nothing"
-    assert all(np.isfinite(p.value.values).all() for p in out)
-    assert result.stats.nodes["node"].errors == 2          # one per bad packet, none lost for it
-    assert result.stats.nodes["node"].packets_in == 4
+    run = run_node(type_name, config, stamped(values), input_type="Weights")
+    assert run.exit_code == 0
+    assert run.packets, "the node emitted nothing"
+    assert all(np.isfinite(p.value.values).all() for p in run.packets)
+    assert run.stats.nodes["node"].errors == 2          # one per bad packet, none lost for it
+    assert run.stats.nodes["node"].packets_in == 4
 
 
 def test_repair_uses_the_last_good_value_per_channel_and_zero_before_any():
-    out, _ = run_stamped("filter.remap", {}, [weights({"a": math.nan, "b": 0.3}), weights({"a": 0.4, "b": 0.2}),
-                                             weights({"a": math.nan, "b": math.inf})])
+    out = run_node("filter.remap", {}, stamped([weights({"a": math.nan, "b": 0.3}), weights({"a": 0.4, "b": 0.2}),
+                                             weights({"a": math.nan, "b": math.inf})])).packets
     assert [p.value.as_dict() for p in out] == [pytest.approx({"a": 0.0, "b": 0.3}),
                                                 pytest.approx({"a": 0.4, "b": 0.2}),
                                                 pytest.approx({"a": 0.4, "b": 0.2})]
@@ -54,6 +55,6 @@ def test_expression_values_and_pose_are_repaired_per_track():
 
 
 def test_no_face_weights_do_not_become_the_last_good_value():
-    out, _ = run_stamped("filter.remap", {}, [weights({"a": 0.4}), weights({"a": 0.9}, face=False),
-                                             weights({"a": math.nan})])
+    out = run_node("filter.remap", {}, stamped([weights({"a": 0.4}), weights({"a": 0.9}, face=False),
+                                             weights({"a": math.nan})])).packets
     assert out[2].value.values[0] == pytest.approx(0.4)

@@ -7,21 +7,17 @@ import time
 import numpy as np
 
 from facegraph.engine import build_graph
-from facegraph.engine.testing import TESTING_TYPES, CollectSink, run_nodes
+from facegraph.engine.testing import TESTING_TYPES, run_graph, run_node
 from facegraph.engine.values import Weights
 from facegraph.plugins.util.delay import Delay
 
 
-def sine_packets(config, bucket):
-    spec = {"version": 1, "nodes": [
-        {"id": "s", "type": "source.sine", "config": config},
-        {"id": "c", "type": "testing.collect", "config": {"bucket": bucket}, "inputs": {"in": "s.weights"}}]}
-    build_graph(spec, extra_types=TESTING_TYPES).run()
-    return CollectSink.buckets.pop(bucket)
+def sine_packets(config):
+    return run_graph([{"id": "s", "type": "source.sine", "config": config}], "s.weights").packets
 
 
 def test_sine_formula_names_and_seq():
-    packets = sine_packets({"names": ["p", "q"], "fps": 0, "count": 300, "freq": 2.0}, "sine1")
+    packets = sine_packets({"names": ["p", "q"], "fps": 0, "count": 300, "freq": 2.0})
     assert [p.seq for p in packets] == list(range(300))
     assert packets[0].value.names == ("p", "q")
     for n in (0, 7, 299):
@@ -33,15 +29,15 @@ def test_sine_formula_names_and_seq():
 
 
 def test_sine_rate_is_fps_when_set():
-    packets = sine_packets({"names": ["a"], "fps": 100, "count": 20, "freq": 1.0}, "sine2")
+    packets = sine_packets({"names": ["a"], "fps": 100, "count": 20, "freq": 1.0})
     np.testing.assert_allclose(packets[10].value.values, [0.5 + 0.5 * math.sin(2 * math.pi * 10 / 100)], atol=1e-6)
     assert packets[-1].t - packets[0].t >= 0.18  # paced at 100 fps
 
 
 def test_sine_noise_is_seeded_and_clipped():
-    a = sine_packets({"fps": 0, "count": 500, "noise": 0.3, "seed": 4}, "n1")
-    b = sine_packets({"fps": 0, "count": 500, "noise": 0.3, "seed": 4}, "n2")
-    c = sine_packets({"fps": 0, "count": 500, "noise": 0.3, "seed": 5}, "n3")
+    a = sine_packets({"fps": 0, "count": 500, "noise": 0.3, "seed": 4})
+    b = sine_packets({"fps": 0, "count": 500, "noise": 0.3, "seed": 4})
+    c = sine_packets({"fps": 0, "count": 500, "noise": 0.3, "seed": 5})
     va, vb, vc = (np.stack([p.value.values for p in x]) for x in (a, b, c))
     assert np.array_equal(va, vb) and not np.array_equal(va, vc)
     assert va.min() == 0.0 and va.max() == 1.0  # clipped, and the noise is large enough to hit both ends
@@ -51,7 +47,7 @@ def test_sine_noise_is_seeded_and_clipped():
 
 def test_delay_sleeps_and_passes_values_unchanged():
     started = time.monotonic()
-    assert run_nodes(Delay, {"ms": 20}, [1, "x", 2.5]) == [1, "x", 2.5]
+    assert run_node(Delay, {"ms": 20}, [1, "x", 2.5]).values == [1, "x", 2.5]
     assert time.monotonic() - started >= 0.06
 
 
@@ -62,7 +58,7 @@ def test_jsonl_encodes_weights_frames_and_flushes(tmp_path):
     spec = {"version": 1, "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": [weights, frame, {"k": np.float32(2.5)}]}},
         {"id": "out", "type": "sink.jsonl", "config": {"path": str(out)}, "inputs": {"in": "src.out"}}]}
-    build_graph(spec, extra_types=TESTING_TYPES).run()
+    result = run_graph(spec, extra_types=TESTING_TYPES)
     rows = [json.loads(line) for line in out.read_text().splitlines()]
     assert rows[0]["value"] == {"jawOpen": 0.25, "smile": 1.0} and rows[0]["seq"] == 0
     assert rows[1]["value"] == {"shape": [4, 6, 3]}
@@ -77,7 +73,7 @@ def test_jsonl_refuses_nan_as_a_counted_error(tmp_path):
     spec = {"version": 1, "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": [good, bad, good]}},
         {"id": "out", "type": "sink.jsonl", "config": {"path": str(out)}, "inputs": {"in": "src.out"}}]}
-    result = build_graph(spec, extra_types=TESTING_TYPES).run()
+    result = run_graph(spec, extra_types=TESTING_TYPES)
     assert result.stats.nodes["out"].errors == 1
     assert [json.loads(line)["seq"] for line in out.read_text().splitlines()] == [0, 2]
 

@@ -14,13 +14,13 @@ from pythonosc.udp_client import SimpleUDPClient
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.engine.face_values import FaceLandmarks, Landmarks
-from facegraph.engine.testing import TESTING_TYPES, CollectSink
+from facegraph.engine.testing import TESTING_TYPES, run_graph
 from facegraph.plugins.face.alignment import STABLE_POINTS, CanonicalFrame, similarity
 from facegraph.plugins.face.geometry_regressor import OFFSET_NAMES, SET_NAME, WITH_SCORES, GeometryRegressor
 from facegraph.engine.regressor import FaceInput
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
-from tests.plugins.face_support import model_ready, portrait
+from tests.plugins.face_support import portrait
 from tests.plugins.test_training_pipeline import FACS50
 
 
@@ -85,39 +85,32 @@ def test_bad_landmarks_are_refused(points, message):
 
 # --- the node -------------------------------------------------------------------------------------
 
-def run(nodes: list[dict], bucket: str, mode: str = "offline"):
-    CollectSink.buckets.pop(bucket, None)
-    result = build_graph({"version": 1, "mode": mode, "nodes": nodes}, extra_types=TESTING_TYPES).run()
-    return result, [p.value for p in CollectSink.buckets.pop(bucket, [])]
-
-
-def face_graph(path: str, bucket: str, regressor: dict | None = None, mesh: dict | None = None) -> list[dict]:
+def face_graph(path: str, regressor: dict | None = None, mesh: dict | None = None) -> list[dict]:
     return [{"id": "src", "type": "source.image", "config": {"path": path}},
             {"id": "mesh", "type": "landmarks.facemesh", "inputs": {"frame": "src.frame"}, "config": mesh or {}},
             {"id": "geo", "type": "regressor.geometry", "inputs": {"landmarks": "mesh.landmarks"},
-             "config": regressor or {}},
-            {"id": "out", "type": "testing.collect", "inputs": {"in": "geo.expression"}, "config": {"bucket": bucket}}]
+             "config": regressor or {}}]
 
 
+@pytest.mark.requires_model
 def test_stills_are_read_each_alone_in_image_mode(renders):
-    model_ready()
-    result, together = run(face_graph(str(renders), "together"), "together")
-    assert result.exit_code == 0 and len(together) == 4
-    graph = build_graph({"version": 1, "nodes": face_graph(str(renders), "x")}, extra_types=TESTING_TYPES)
+    run = run_graph(face_graph(str(renders)), "geo.expression")
+    assert run.exit_code == 0 and len(run.values) == 4
+    graph = build_graph({"version": 1, "nodes": face_graph(str(renders))}, extra_types=TESTING_TYPES)
     assert graph.running_modes["mesh"] == "image" and graph.running_modes["geo"] == "image"
-    for i, value in enumerate(together):
-        _, alone = run(face_graph(str(renders / f"{i}.png"), f"alone{i}"), f"alone{i}")
+    for i, value in enumerate(run.values):
+        alone = run_graph(face_graph(str(renders / f"{i}.png")), "geo.expression").values
         assert value.regressor == SET_NAME and len(value.faces) == 1
         np.testing.assert_array_equal(value.faces[0].values, alone[0].faces[0].values)
         assert value.faces[0].meta["neutral"] == "generic"   # image mode keeps no estimate across stills
 
 
+@pytest.mark.requires_model
 def test_video_mode_is_kept_when_asked_for(renders):
-    model_ready()
-    graph = build_graph({"version": 1, "nodes": face_graph(str(renders), "x", mesh={"running_mode": "video"})},
+    graph = build_graph({"version": 1, "nodes": face_graph(str(renders), mesh={"running_mode": "video"})},
                         extra_types=TESTING_TYPES)
     assert graph.nodes["mesh"].config.running_mode == "video"
-    mixed = face_graph(str(renders), "x") + [
+    mixed = face_graph(str(renders)) + [
         {"id": "live", "type": "testing.list", "config": {"items": [1]}},
         {"id": "both", "type": "util.delay", "inputs": {"in": "live.out"}},
     ]
@@ -126,12 +119,12 @@ def test_video_mode_is_kept_when_asked_for(renders):
     assert graph.running_modes["geo"] == "image"
 
 
+@pytest.mark.requires_model
 def test_the_rig_neutral_as_reference_gives_zero_offsets_on_itself_and_the_jaw_moves_the_chin(renders):
-    model_ready()
     config = {"neutral_image": str(renders / "0.png")}
-    result, values = run(face_graph(str(renders), "ref", config), "ref")
-    assert result.exit_code == 0
-    neutral, jaw = values[0].faces[0], values[1].faces[0]
+    run = run_graph(face_graph(str(renders), config), "geo.expression")
+    assert run.exit_code == 0
+    neutral, jaw = run.values[0].faces[0], run.values[1].faces[0]
     assert neutral.meta["neutral"] == "image" and np.abs(neutral.values).max() < 1e-4
     offsets = jaw.values.reshape(478, 3)
     assert offsets[152, 1] > 5.0          # the chin (point 152) is lower by over 5 % of the face size
@@ -139,11 +132,11 @@ def test_the_rig_neutral_as_reference_gives_zero_offsets_on_itself_and_the_jaw_m
     assert jaw.pose is not None and abs(jaw.pose.yaw) < 10
 
 
+@pytest.mark.requires_model
 def test_scores_append_the_blendshapes_and_change_the_set(renders):
-    model_ready()
-    result, values = run(face_graph(str(renders / "1.png"), "scores", {"scores": True}), "scores")
-    face = values[0].faces[0]
-    assert values[0].regressor == WITH_SCORES and face.names[-52:][25] == "jawOpen"
+    run = run_graph(face_graph(str(renders / "1.png"), {"scores": True}), "geo.expression")
+    face = run.values[0].faces[0]
+    assert run.values[0].regressor == WITH_SCORES and face.names[-52:][25] == "jawOpen"
     assert len(face.values) == len(OFFSET_NAMES) + 52 and face.values[len(OFFSET_NAMES) + 25] > 0.2
 
 
@@ -152,14 +145,13 @@ def test_nan_landmarks_are_a_counted_error_and_no_packet():
     bad = good.copy()
     bad[5] = np.nan
     items = [Landmarks((FaceLandmarks(p, 1.0),), (256, 256)) for p in (good, bad, good)]
-    result, values = run([
+    run = run_graph([
         {"id": "src", "type": "testing.list", "config": {"items": items, "type": "Landmarks"}},
-        {"id": "geo", "type": "regressor.geometry", "inputs": {"landmarks": "src.out"}, "config": {"pose": False}},
-        {"id": "out", "type": "testing.collect", "inputs": {"in": "geo.expression"}, "config": {"bucket": "nan"}}],
-        "nan")
-    assert result.exit_code == 0 and len(values) == 2
-    assert result.stats.nodes["geo"].errors == 1
-    assert all(np.isfinite(v.faces[0].values).all() for v in values)
+        {"id": "geo", "type": "regressor.geometry", "inputs": {"landmarks": "src.out"}, "config": {"pose": False}}],
+        "geo.expression")
+    assert run.exit_code == 0 and len(run.values) == 2
+    assert run.stats.nodes["geo"].errors == 1
+    assert all(np.isfinite(v.faces[0].values).all() for v in run.values)
 
 
 def test_a_running_estimate_replaces_the_generic_neutral_in_video_mode(monkeypatch):
@@ -211,17 +203,17 @@ def test_a_neutral_captured_on_an_osc_trigger_is_saved_and_used_next_run(tmp_pat
 
 def test_capture_needs_a_name_and_the_neutral_image_must_exist(tmp_path):
     cv2.imwrite(str(tmp_path / "a.png"), portrait())
-    nodes = face_graph(str(tmp_path), "b", {"capture": True})
+    nodes = face_graph(str(tmp_path), {"capture": True})
     with pytest.raises(GraphError, match="'calibration': a capture .* needs a calibration name"):
         build_graph({"version": 1, "nodes": nodes}, extra_types=TESTING_TYPES)
-    nodes = face_graph(str(tmp_path), "b", {"neutral_image": str(tmp_path / "none.png")})
+    nodes = face_graph(str(tmp_path), {"neutral_image": str(tmp_path / "none.png")})
     with pytest.raises(GraphError, match="'neutral_image': no such file"):
         build_graph({"version": 1, "nodes": nodes}, extra_types=TESTING_TYPES)
 
 
+@pytest.mark.requires_model
 def test_a_generic_neutral_reads_a_face_as_a_face():
     """The canonical face in landmark axes: a real face's landmarks fit it closely (identity aside)."""
-    model_ready()
     from facegraph.plugins.face.neutral import generic_neutral
     from facegraph.plugins.face.pipeline import FaceLandmarker
 
@@ -245,20 +237,20 @@ def test_a_mapper_of_another_stage1_is_refused_after_the_geometric_one(tmp_path,
     path = tmp_path / "scores_mapper.onnx"
     save_mlp(MLP.initialise(52, 2, MLPConfig(hidden=4)), path, NAMES, ("a", "b"),
              {"regressor": SCORES, "stage1": "regressor.blendshapes"})
-    nodes = face_graph(str(renders), "x")[:3] + [
+    nodes = face_graph(str(renders))[:3] + [
         {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "geo.expression"}, "config": {"model": str(path)}}]
     with pytest.raises(GraphError, match=f"expected Expression\\[{SCORES}\\], found Expression\\[{SET_NAME}\\]"):
         build_graph({"version": 1, "nodes": nodes}, extra_types=TESTING_TYPES)
 
 
+@pytest.mark.requires_model
 def test_the_python_api_runs_the_same_regressor_object_as_the_node(renders):
     """FaceLandmarker(regressor=...) gives what regressor.geometry gives in a graph on the same still."""
-    model_ready()
     from facegraph.plugins.face.pipeline import FaceLandmarker
 
     config = {"neutral_image": str(renders / "0.png"), "pose": False}
     regressor = GeometryRegressor(GeometryRegressor.config(**config), "image")
     faces = FaceLandmarker(tracking=False, smoothing=False, regressor=regressor).process(cv2.imread(str(renders / "1.png")))
-    _, values = run(face_graph(str(renders / "1.png"), "api", config), "api")
+    values = run_graph(face_graph(str(renders / "1.png"), config), "geo.expression").values
     np.testing.assert_allclose(faces[0].expression.values, values[0].faces[0].values, atol=1e-4)
     assert faces[0].expression.meta["neutral"] == "image"

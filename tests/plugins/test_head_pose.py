@@ -17,15 +17,15 @@ import pytest
 from pythonosc.osc_bundle import OscBundle
 from pythonosc.osc_message import OscMessage
 
-from facegraph.engine import Packet, build_graph
+from facegraph.engine import Packet
 from facegraph.engine.errors import GraphError
 from facegraph.engine.face_values import Expression, FaceExpression, Gaze, Pose
-from facegraph.engine.testing import TESTING_TYPES, run_nodes
+from facegraph.engine.testing import run_node, stamped
 from facegraph.engine.values import Weights
 from facegraph.plugins.mappers.vrm import VrmMapper
 from tests.fakes.maya_server import FakeMayaServer
 
-from .filter_support import pose, run_stamped
+from .filter_support import pose
 from .test_osc import ARKIT, OscReceiver, datagrams
 
 
@@ -44,13 +44,6 @@ def rotate(q, v):
     return v + 2 * s * np.cross(u, v) + 2 * np.cross(u, np.cross(u, v))
 
 
-def run(items, sink: dict, mode="offline"):
-    spec = {"version": 1, "mode": mode, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": items, "type": "Weights"}},
-        {"id": "out", "inputs": {"weights": "src.out"}, **sink}]}
-    return build_graph(spec, extra_types=TESTING_TYPES).run()
-
-
 @pytest.fixture
 def udp():
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -60,8 +53,8 @@ def udp():
 
 
 def vmc_frames(sock, items, **config):
-    result = run(items, {"type": "sink.osc", "config": {"port": sock.getsockname()[1], **config}})
-    assert result.exit_code == 0 and result.stats.nodes["out"].errors == 0
+    result = run_node("sink.osc", {"port": sock.getsockname()[1], **config}, items, input_type="Weights")
+    assert result.exit_code == 0 and result.stats.nodes["node"].errors == 0
     return [[(m.address, list(m.params)) for m in OscBundle(g)] for g in datagrams(sock)]
 
 
@@ -133,7 +126,7 @@ def test_vmc_name_case(udp):
 
 def test_unknown_name_case_is_one_line_with_the_nearest():
     with pytest.raises(GraphError, match="did you mean 'pascal'") as err:
-        run([w()], {"type": "sink.osc", "config": {"name_case": "pascall"}})
+        run_node("sink.osc", {"name_case": "pascall"}, [w()], input_type="Weights")
     assert "\n" not in str(err.value)
 
 
@@ -142,8 +135,8 @@ def test_no_receiver_loses_nothing_and_raises_nothing():
     sock.bind(("127.0.0.1", 0))
     port = sock.getsockname()[1]
     sock.close()  # nobody listens there now
-    result = run([w(pose(10), Gaze(1, 2, 3, 4)) for _ in range(50)], {"type": "sink.osc", "config": {"port": port}})
-    stats = result.stats.nodes["out"]
+    result = run_node("sink.osc", {"port": port}, [w(pose(10), Gaze(1, 2, 3, 4)) for _ in range(50)], input_type="Weights")
+    stats = result.stats.nodes["node"]
     assert result.exit_code == 0 and stats.packets_in == 50 and not any(stats.input_drops.values())
     assert stats.errors == 0   # an unconnected UDP socket: a missing receiver is no error on our side
 
@@ -152,7 +145,7 @@ def test_arkit_layout_sends_head_and_eye_degrees():
     receiver = OscReceiver()
     try:
         items = [w(pose(12, -4, 3), Gaze(6, 7, 8, 9)), w(None, None, face=False)]
-        assert run(items, {"type": "sink.osc", "config": {"protocol": "arkit", "port": receiver.port}}).exit_code == 0
+        assert run_node("sink.osc", {"protocol": "arkit", "port": receiver.port}, items, input_type="Weights").exit_code == 0
         got = receiver.wait(1 + 7 + 1)
     finally:
         receiver.close()
@@ -171,7 +164,7 @@ def test_live_link_face_columns_hold_the_pose_in_radians(tmp_path):
                             Gaze(15, 5, -3, 5)), 0, 0.0, "s"),
              Packet(Weights(tuple(ARKIT), np.zeros(52, np.float32), False), 1, 1 / 60, "s"),
              Packet(Weights(tuple(ARKIT), np.zeros(52, np.float32), True, {}, nan_pose()), 2, 2 / 60, "s")]
-    result = run(items, {"type": "sink.csv", "config": {"path": str(path), "format": "livelinkface"}})
+    result = run_node("sink.csv", {"path": str(path), "format": "livelinkface"}, items, input_type="Weights")
     assert result.exit_code == 0
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
@@ -189,11 +182,11 @@ def test_maya_keys_the_head_rotation_on_a_named_transform():
     server = FakeMayaServer({"blendShape1": ["jawOpen"], "head_ctrl": ["rotateX", "rotateY", "rotateZ"]}).start()
     try:
         items = [w(pose(20, -10, 5)), w(nan_pose()), w(pose(1, 2, 3), face=False)]
-        result = run(items, {"type": "sink.maya", "config": {"port": server.port, "blendshape": "blendShape1",
-                                                             "head": "head_ctrl", "keyframe": True}})
+        result = run_node("sink.maya", {"port": server.port, "blendshape": "blendShape1",
+                                                             "head": "head_ctrl", "keyframe": True}, items, input_type="Weights")
     finally:
         server.stop()
-    assert result.exit_code == 0 and result.stats.nodes["out"].errors == 0
+    assert result.exit_code == 0 and result.stats.nodes["node"].errors == 0
     head = [(k[1], k[2], k[3]) for k in server.cmds.keys if k[0] == "head_ctrl"]
     assert head == [("rotateX", 0.0, pytest.approx(-10, abs=1e-4)), ("rotateY", 0.0, pytest.approx(20, abs=1e-4)),
                     ("rotateZ", 0.0, pytest.approx(5, abs=1e-4))]
@@ -202,7 +195,7 @@ def test_maya_keys_the_head_rotation_on_a_named_transform():
 @pytest.mark.parametrize("name", ["head ctrl", "head');import os;('", "1head"])
 def test_maya_head_names_are_validated(name):
     with pytest.raises(GraphError, match="config 'head'"):
-        run([w()], {"type": "sink.maya", "config": {"blendshape": "blendShape1", "head": name}})
+        run_node("sink.maya", {"blendshape": "blendShape1", "head": name}, [w()], input_type="Weights")
 
 
 # --- through mappers and filters ----------------------------------------------------------------
@@ -215,7 +208,7 @@ def expression(values: dict, head: Pose | None):
 def test_mapper_keeps_the_pose_and_reads_gaze_from_eye_look_scores():
     head = pose(12, 3, -2)
     scores = {"eyeLookOutLeft": 0.5, "eyeLookInRight": 0.5, "eyeLookDownLeft": 0.2, "eyeLookUpRight": 0.4}
-    out = run_nodes(VrmMapper, {}, [expression(scores, head), Expression((), "x")], input_type="Expression")
+    out = run_node(VrmMapper, {}, [expression(scores, head), Expression((), "x")], input_type="Expression").values
     got = out[0]
     assert got.pose is head
     assert got.gaze.as_tuple() == pytest.approx((15.0, 5.0, 15.0, -10.0))
@@ -224,12 +217,11 @@ def test_mapper_keeps_the_pose_and_reads_gaze_from_eye_look_scores():
 
 def test_filters_smooth_repair_and_mirror_the_kept_pose():
     items = [w(pose(0.0)), w(pose(30.0)), w(nan_pose())]
-    out, _ = run_stamped("filter.one_euro", {"pose": True, "pose_beta": 0.0, "pose_min_cutoff": 1.0}, items,
-                         input_type="Weights")
+    out = run_node("filter.one_euro", {"pose": True, "pose_beta": 0.0, "pose_min_cutoff": 1.0}, stamped(items), input_type="Weights").packets
     yaws = [p.value.pose.yaw for p in out]
     assert yaws[0] == 0.0 and 0.0 < yaws[1] < 30.0            # smoothed
     assert math.isfinite(yaws[2])                              # a NaN pose is replaced by the last good one
-    out, _ = run_stamped("filter.mirror", {}, [w(pose(20, 5, 10), Gaze(10, 1, 4, 2))], input_type="Weights")
+    out = run_node("filter.mirror", {}, stamped([w(pose(20, 5, 10), Gaze(10, 1, 4, 2))]), input_type="Weights").packets
     m = out[0].value
     assert (m.pose.yaw, m.pose.pitch, m.pose.roll) == pytest.approx((-20, 5, -10))
     assert m.gaze.as_tuple() == pytest.approx((-4, 2, -10, 1))
@@ -252,8 +244,7 @@ def test_zmq_wire_carries_pose_and_gaze_of_weights():
 
 def test_hold_eases_the_kept_pose_and_gaze_toward_forward():
     items = [w(pose(20.0), Gaze(10, 0, 10, 0))] + [w(None, None, face=False) for _ in range(45)]
-    out, _ = run_stamped("filter.hold", {"hold_ms": 300, "ease_ms": 600, "silence_ms": 10000}, items,
-                         input_type="Weights")
+    out = run_node("filter.hold", {"hold_ms": 300, "ease_ms": 600, "silence_ms": 10000}, stamped(items), input_type="Weights").packets
     held, last = out[5].value, out[-1].value                     # 0.17 s: held; 1.5 s: eased out
     assert held.pose.yaw == pytest.approx(20.0) and held.gaze.left_yaw == pytest.approx(10.0)
     assert abs(last.pose.yaw) < 1e-6 and abs(last.gaze.left_yaw) < 1e-6
@@ -261,6 +252,6 @@ def test_hold_eases_the_kept_pose_and_gaze_toward_forward():
 
 def test_a_nan_weight_next_to_a_pose_takes_the_last_good_value():
     items = [w(pose(10.0), values=(0.4,)), w(pose(12.0), values=(float("nan"),))]
-    out, result = run_stamped("filter.ema", {"alpha": 1.0}, items, input_type="Weights")
-    assert out[1].value.values.tolist() == [pytest.approx(0.4)] and out[1].value.pose.yaw == pytest.approx(12.0)
-    assert result.stats.nodes["node"].errors == 1
+    run = run_node("filter.ema", {"alpha": 1.0}, stamped(items), input_type="Weights")
+    assert run.packets[1].value.values.tolist() == [pytest.approx(0.4)] and run.packets[1].value.pose.yaw == pytest.approx(12.0)
+    assert run.stats.nodes["node"].errors == 1

@@ -73,10 +73,10 @@ def test_a_turned_render_reaches_vmc_and_live_link_face_with_the_right_sign(expr
     assert abs(yaw[0]) < np.radians(4) and np.radians(6) < yaw[1] < np.radians(20)
 
 
+@pytest.mark.requires_model
 def test_gaze_from_iris_offsets_agrees_with_the_eye_look_scores_on_a_rig_looking_sideways():
     """facs50's gazeLeft/gazeRight shapes, read two independent ways: MediaPipe's eyeLook scores
     and the iris centres' offsets from the rig's neutral (regressor.geometry)."""
-    model_ready()
     from facegraph.engine.face_values import FaceLandmarks
     from facegraph.plugins.face.blendshapes import NAMES
     from facegraph.plugins.face.geometry_regressor import GeometryRegressor
@@ -104,8 +104,8 @@ def test_gaze_from_iris_offsets_agrees_with_the_eye_look_scores_on_a_rig_looking
         assert abs(by_scores.left_yaw - by_iris.left_yaw) < 12 and abs(by_scores.right_yaw - by_iris.right_yaw) < 12
 
 
+@pytest.mark.requires_model
 def test_the_face_radius_constant_is_the_canonical_faces():
-    model_ready()
     from facegraph.plugins.face import bundle
     from facegraph.plugins.face.alignment import STABLE_POINTS
     from facegraph.plugins.face.geometry import parse_canonical_face

@@ -18,11 +18,10 @@ from facegraph.engine import Packet, build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.engine.face_values import Gaze, Pose
 from facegraph.engine.runtime import StartError
-from facegraph.engine.testing import TESTING_TYPES
+from facegraph.engine.testing import TESTING_TYPES, Running, source
 from facegraph.engine.values import Weights
 
 from .filter_support import pose
-from .iohelpers import Running, collect_spec
 from .test_osc import ARKIT
 
 REQUEST = b"iFacialMocap_sahuasouryya9218sauhuiayeta91555dy3719"
@@ -93,11 +92,9 @@ class FakeReceiver:
 
 
 def live_graph(**config):
-    spec, bucket = collect_spec([{"id": "sine", "type": "source.sine",
-                                  "config": {"names": ARKIT, "fps": 60, "count": 0}}], "sine.weights", mode="live")
-    spec["nodes"].append({"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "sine.weights"},
-                          "config": config})
-    return Running(spec, bucket)
+    return Running([{"id": "sine", "type": "source.sine", "config": {"names": ARKIT, "fps": 60, "count": 0}},
+                    {"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "sine.weights"},
+                     "config": config}], "sine.weights", mode="live")
 
 
 @pytest.fixture
@@ -130,12 +127,9 @@ def w(names=("jawOpen",), values=(0.5,), face=True, pose_=None, gaze=None):
 
 def list_graph(items: list, sink_config: dict, fps: float = 60) -> Running:
     """A live graph: testing.list of `items` at `fps` -> sink.ifacialmocap with `sink_config`, running."""
-    spec, bucket = collect_spec([{"id": "src", "type": "testing.list",
-                                  "config": {"items": items, "type": "Weights", "fps": fps}}], "src.out",
-                                mode="live")
-    spec["nodes"].append({"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "src.out"},
-                          "config": sink_config})
-    return Running(spec, bucket)
+    return Running([source("src", items, "Weights", fps),
+                    {"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "src.out"},
+                     "config": sink_config}], "src.out", mode="live")
 
 
 def stream(item, request: bytes = REQUEST, separator="-", expect: int = 1, **config):

@@ -9,8 +9,7 @@ import msgpack
 import numpy as np
 import pytest
 
-from facegraph.engine import build_graph
-from facegraph.engine.testing import TESTING_TYPES, CollectSink
+from facegraph.engine.testing import run_graph
 from facegraph.plugins.image_size import check_declared_size, declared_size
 from facegraph.plugins.wire import WireError, decode_message
 
@@ -53,11 +52,7 @@ def test_an_image_folder_skips_a_bomb_with_one_counted_error(tmp_path):
     (tmp_path / "a.jpg").write_bytes(jpeg(32, 32))
     (tmp_path / "b.jpg").write_bytes(bomb())
     (tmp_path / "c.jpg").write_bytes(jpeg(40, 20))
-    CollectSink.buckets.pop("bombs", None)
-    result = build_graph({"version": 1, "nodes": [
-        {"id": "src", "type": "source.image", "config": {"path": str(tmp_path)}},
-        {"id": "out", "type": "testing.collect", "inputs": {"in": "src.frame"}, "config": {"bucket": "bombs"}}]},
-        extra_types=TESTING_TYPES).run()
-    frames = [p.value.shape for p in CollectSink.buckets.pop("bombs")]
+    result = run_graph([{"id": "src", "type": "source.image", "config": {"path": str(tmp_path)}}], "src.frame")
+    frames = [p.value.shape for p in result.packets]
     assert result.exit_code == 0 and frames == [(32, 32, 3), (20, 40, 3)]
     assert result.stats.nodes["src"].errors == 1

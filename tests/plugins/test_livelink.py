@@ -18,11 +18,10 @@ import pytest
 from facegraph.engine import Packet, build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.engine.face_values import Gaze, Pose
-from facegraph.engine.testing import TESTING_TYPES
+from facegraph.engine.testing import TESTING_TYPES, Running
 from facegraph.engine.values import Weights
 
 from .filter_support import pose
-from .iohelpers import Running, collect_spec
 from .test_osc import ARKIT
 
 # Unreal's EARFaceBlendShape (ARKit's enum order), then the 9 angles: typed here, independently.
@@ -189,11 +188,9 @@ def test_live_60fps_with_nobody_listening_then_a_receiver_appearing():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    spec, bucket = collect_spec([{"id": "sine", "type": "source.sine",
-                                  "config": {"names": ARKIT, "fps": 60, "count": 0}}], "sine.weights", mode="live")
-    spec["nodes"].append({"id": "ll", "type": "sink.livelink", "inputs": {"weights": "sine.weights"},
-                          "config": {"port": port}})
-    running = Running(spec, bucket)
+    running = Running([{"id": "sine", "type": "source.sine", "config": {"names": ARKIT, "fps": 60, "count": 0}},
+                       {"id": "ll", "type": "sink.livelink", "inputs": {"weights": "sine.weights"},
+                        "config": {"port": port}}], "sine.weights", mode="live")
     try:
         running.wait_for(lambda: len(running.packets) >= 30)   # half a second with nobody there
         receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

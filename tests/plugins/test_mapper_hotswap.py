@@ -14,7 +14,7 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import FacegraphError
-from facegraph.engine.testing import TESTING_TYPES, CollectSink
+from facegraph.engine.testing import TESTING_TYPES
 from facegraph.plugins.mappers.files import load_onnx_mapper
 from tests.plugins.mapper_helpers import COEFFS, expression, random_mlp
 
@@ -58,18 +58,16 @@ def models(tmp_path):
 def test_swap_good_file_then_refuse_bad_ones(models):
     port = free_udp_port()
     x = np.linspace(-1, 1, len(COEFFS)).astype(np.float32)
-    bucket = "hotswap"
-    CollectSink.buckets.pop(bucket, None)
     graph = build_graph({"version": 1, "mode": "live", "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": [expression(x)] * 300, "type": "Expression", "fps": 100}},
         {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "src.out"},
          "config": {"model": str(models["a"]), "control_port": port}},
-        {"id": "out", "type": "testing.collect", "config": {"bucket": bucket}, "inputs": {"in": "rig.weights"}},
+        {"id": "out", "type": "testing.collect", "inputs": {"in": "rig.weights"}},
     ]}, extra_types=TESTING_TYPES)
     result = {}
     runner = threading.Thread(target=lambda: result.setdefault("r", graph.run()))
     runner.start()
-    got = CollectSink.buckets.setdefault(bucket, [])
+    got = graph.nodes["out"].received
     wait_for(lambda: len(got) >= 5)
 
     before = len(got)
@@ -93,7 +91,7 @@ def test_swap_good_file_then_refuse_bad_ones(models):
     a = load_onnx_mapper(models["a"], "numpy").run(x)
     b = load_onnx_mapper(models["b"], "numpy").run(x)
     assert not np.allclose(a, b)
-    values = [p.value.values for p in CollectSink.buckets.pop(bucket)]
+    values = [p.value.values for p in got]
     assert all(np.allclose(v, a, atol=1e-6) for v in values[:before])
     assert all(np.allclose(v, b, atol=1e-6) for v in values[after + 1:])   # the bad files changed nothing
     assert sum(not (np.allclose(v, a, atol=1e-6) or np.allclose(v, b, atol=1e-6)) for v in values) == 0

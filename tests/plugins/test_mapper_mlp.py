@@ -8,7 +8,7 @@ import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError, GraphErrors
-from facegraph.engine.testing import TESTING_TYPES, run_nodes
+from facegraph.engine.testing import TESTING_TYPES, run_node
 from facegraph.plugins.mappers.files import load_onnx_mapper
 from facegraph.plugins.mappers.mlp import MlpMapper
 from tests.plugins.mapper_helpers import COEFFS, RIG, expression, random_mlp, reference
@@ -43,7 +43,7 @@ def test_node_maps_faces_by_name_and_marks_frames_without_a_face(model):
     x = np.linspace(-1, 1, len(COEFFS)).astype(np.float32)
     reordered = expression(x[::-1], names=COEFFS[::-1])       # same coefficients, another order
     empty = expression(np.zeros((0, len(COEFFS))))
-    out = run_nodes(MlpMapper, {"model": str(path)}, [expression(x), reordered, empty], input_type="Expression")
+    out = run_node(MlpMapper, {"model": str(path)}, [expression(x), reordered, empty], input_type="Expression").values
     assert [w.face for w in out] == [True, True, False]
     assert out[0].names == RIG
     np.testing.assert_allclose(out[0].values, reference(arrays, x[None])[0], atol=1e-5)
@@ -54,7 +54,7 @@ def test_node_maps_faces_by_name_and_marks_frames_without_a_face(model):
 def test_face_choice_by_track_id(model):
     path, arrays = model
     two = expression(np.stack([np.zeros(8), np.ones(8)]), track_ids=(4, 9))
-    first, by_id, missing = (run_nodes(MlpMapper, {"model": str(path), "face": f}, [two], input_type="Expression")[0]
+    first, by_id, missing = (run_node(MlpMapper, {"model": str(path), "face": f}, [two], input_type="Expression").values[0]
                              for f in ("first", 9, 5))
     np.testing.assert_allclose(first.values, reference(arrays, np.zeros((1, 8)))[0], atol=1e-5)
     np.testing.assert_allclose(by_id.values, reference(arrays, np.ones((1, 8)))[0], atol=1e-5)
@@ -67,7 +67,7 @@ def test_missing_coefficient_is_a_counted_error_not_a_crash(model):
     graph = build_graph({"version": 1, "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": [short], "type": "Expression"}},
         {"id": "map", "type": "mapper.mlp", "config": {"model": str(path)}, "inputs": {"expression": "src.out"}},
-        {"id": "out", "type": "testing.collect", "config": {"bucket": "mlp-missing"}, "inputs": {"in": "map.weights"}},
+        {"id": "out", "type": "testing.collect", "inputs": {"in": "map.weights"}},
     ]}, extra_types=TESTING_TYPES)
     result = graph.run()
     assert result.exit_code == 0

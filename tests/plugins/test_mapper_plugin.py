@@ -15,7 +15,7 @@ import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.registry import load_registry
-from facegraph.engine.testing import TESTING_TYPES, CollectSink
+from facegraph.engine.testing import TESTING_TYPES
 from facegraph.plugins.face.blendshapes import NAMES
 from tests.conftest import run_facegraph
 from tests.plugins.mapper_helpers import expression
@@ -60,14 +60,13 @@ def test_installed_character_maps_blendshapes_in_a_graph(installed):
     x = np.zeros(len(NAMES), np.float32)
     x[NAMES.index("jawOpen")] = 0.5
     x[NAMES.index("browInnerUp")] = 0.4
-    bucket = "fox"
     graph = build_graph({"version": 1, "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": [expression(x, names=NAMES)], "type": "Expression"}},
         {"id": "fox", "type": "examplerig.fox", "inputs": {"expression": "src.out"}},
-        {"id": "out", "type": "testing.collect", "config": {"bucket": bucket}, "inputs": {"in": "fox.weights"}},
+        {"id": "out", "type": "testing.collect", "inputs": {"in": "fox.weights"}},
     ]}, registry=registry, extra_types=TESTING_TYPES)
     assert graph.run().exit_code == 0
-    weights = CollectSink.buckets.pop(bucket)[0].value
+    weights = graph.nodes["out"].received[0].value
     assert weights.names == ("Fox_MouthOpen", "Fox_Grin", "Fox_EarsUp", "Fox_Blink")
     np.testing.assert_allclose(weights.values, [0.6, 0.0, 0.6, 0.0], atol=1e-6)
 

@@ -7,7 +7,7 @@ import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
-from facegraph.engine.testing import TESTING_TYPES, run_nodes
+from facegraph.engine.testing import TESTING_TYPES, run_node
 from facegraph.plugins.mappers.linear import LinearMapper
 from facegraph.plugins.mappers.rename import RenameMapper
 from tests.plugins.mapper_helpers import COEFFS, expression
@@ -16,7 +16,7 @@ from tests.plugins.mapper_helpers import COEFFS, expression
 def test_rename_maps_names_with_gains_and_clamps():
     x = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.9], np.float32)
     config = {"map": {"c7": {"to": "JawOpen", "gain": 1.5}, "c0": "EyeBlink_L", "c3": {"gain": 0.5}}}
-    out = run_nodes(RenameMapper, config, [expression(x), expression(np.zeros((0, 8)))], input_type="Expression")
+    out = run_node(RenameMapper, config, [expression(x), expression(np.zeros((0, 8)))], input_type="Expression").values
     assert out[0].names == ("JawOpen", "EyeBlink_L", "c3")
     np.testing.assert_allclose(out[0].values, [1.0, 0.1, 0.2])       # 0.9 * 1.5 clamped to 1
     assert out[1].face is False and out[1].names == out[0].names
@@ -27,7 +27,7 @@ def test_rename_face_largest_uses_meta_scale():
 
     small = FaceExpression(COEFFS, np.zeros(8), track_id=1, meta={"scale": 0.5})
     big = FaceExpression(COEFFS, np.ones(8), track_id=2, meta={"scale": 2.0})
-    out = run_nodes(RenameMapper, {"map": {"c0": "a"}}, [Expression((small, big), "x")], input_type="Expression")
+    out = run_node(RenameMapper, {"map": {"c0": "a"}}, [Expression((small, big), "x")], input_type="Expression").values
     assert out[0].values.tolist() == [1.0]
 
 
@@ -56,11 +56,11 @@ def test_arkit_preset_is_the_identity_of_the_51_arkit_names_and_map_overrides_it
     assert len(arkit) == 51 and "tongueOut" not in arkit
     x = np.linspace(0.0, 1.0, 52, dtype=np.float32)
     scores = expression(x, names=NAMES)
-    out = run_nodes(RenameMapper, {"preset": "arkit"}, [scores], input_type="Expression")[0]
+    out = run_node(RenameMapper, {"preset": "arkit"}, [scores], input_type="Expression").values[0]
     assert out.names == arkit
     np.testing.assert_array_equal(out.values, x[1:])
     tuned = {"preset": "arkit", "map": {"mouthSmileLeft": {"gain": 0.5}, "jawOpen": "JawOpen"}}
-    out = run_nodes(RenameMapper, tuned, [scores], input_type="Expression")[0]
+    out = run_node(RenameMapper, tuned, [scores], input_type="Expression").values[0]
     assert len(out.names) == 51 and out.names[arkit.index("jawOpen")] == "JawOpen"
     smile = arkit.index("mouthSmileLeft")
     np.testing.assert_allclose(out.values[smile], 0.5 * x[1 + smile])
@@ -78,15 +78,15 @@ def _linear_file(tmp_path, **overrides):
 def test_linear_matrix_bias_clamp_json_and_npz(tmp_path):
     path = _linear_file(tmp_path)
     e = expression(np.array([0.3, 0.4, 0, 0, 0, 0, 0, 0]))
-    out = run_nodes(LinearMapper, {"path": str(path)}, [e], input_type="Expression")[0]
+    out = run_node(LinearMapper, {"path": str(path)}, [e], input_type="Expression").values[0]
     np.testing.assert_allclose(out.values, [0.3, 0.9, 0.4], atol=1e-6)
-    raw = run_nodes(LinearMapper, {"path": str(path), "clamp": False},
-                    [expression(np.array([2.0, 0, 0, 0, 0, 0, 0, 0]))], input_type="Expression")[0]
+    raw = run_node(LinearMapper, {"path": str(path), "clamp": False},
+                    [expression(np.array([2.0, 0, 0, 0, 0, 0, 0, 0]))], input_type="Expression").values[0]
     np.testing.assert_allclose(raw.values, [2.0, 0.1, 2.5], atol=1e-6)
     npz = tmp_path / "lin.npz"
     np.savez(npz, inputs=np.array(["c0", "c1"]), outputs=np.array(["a", "b", "c"]),
              matrix=np.array([[1, 0], [0, 2], [1, -1]], np.float32), bias=np.array([0, 0.1, 0.5], np.float32))
-    out2 = run_nodes(LinearMapper, {"path": str(npz)}, [e], input_type="Expression")[0]
+    out2 = run_node(LinearMapper, {"path": str(npz)}, [e], input_type="Expression").values[0]
     np.testing.assert_allclose(out2.values, out.values, atol=1e-6)
 
 
@@ -116,13 +116,6 @@ def test_nan_or_missing_coefficients_are_counted_errors(tmp_path, node_type, con
     nan = expression(np.full(8, np.nan))
     missing = expression(np.zeros(2), names=("x", "y"))
     good = expression(np.full(8, 0.2))
-    graph = build_graph({"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [nan, missing, good], "type": "Expression"}},
-        {"id": "m", "type": node_type, "inputs": {"expression": "src.out"}, "config": config},
-        {"id": "out", "type": "testing.collect", "config": {"bucket": f"nan-{node_type}"}, "inputs": {"in": "m.weights"}},
-    ]}, extra_types=TESTING_TYPES)
-    result = graph.run()
-    from facegraph.engine.testing import CollectSink
-
-    assert result.exit_code == 0 and result.stats.to_dict()["nodes"]["m"]["errors"] == 2
-    assert len(CollectSink.buckets.pop(f"nan-{node_type}")) == 1   # only the good frame came out
+    run = run_node(node_type, config, [nan, missing, good], input_type="Expression")
+    assert run.exit_code == 0 and run.stats.to_dict()["nodes"]["node"]["errors"] == 2
+    assert len(run.values) == 1   # only the good frame came out

@@ -8,7 +8,7 @@ import pytest
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.engine.face_values import Expression, FaceExpression
-from facegraph.engine.testing import TESTING_TYPES, run_nodes
+from facegraph.engine.testing import TESTING_TYPES, run_graph, run_node
 from facegraph.plugins.face.blendshapes import NAMES
 from facegraph.plugins.mappers.vrm import VRM0, VRM1, VrmMapper
 
@@ -26,7 +26,7 @@ def face(**scores):
 
 def mapped(preset, *expressions):
     return [dict(zip(w.names, w.values.tolist())) for w in
-            run_nodes(VrmMapper, {"preset": preset}, list(expressions), input_type="Expression")]
+            run_node(VrmMapper, {"preset": preset}, list(expressions), input_type="Expression").values]
 
 
 def test_names_are_the_specifications():
@@ -79,8 +79,8 @@ def test_an_expression_without_the_scores_is_a_counted_error():
     spec = {"version": 1, "mode": "offline", "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": [bad], "type": "Expression"}},
         {"id": "vrm", "type": "mapper.vrm", "inputs": {"expression": "src.out"}},
-        {"id": "out", "type": "testing.collect", "inputs": {"in": "vrm.weights"}, "config": {"bucket": "vrm-bad"}}]}
-    result = build_graph(spec, extra_types=TESTING_TYPES).run()
+        {"id": "out", "type": "testing.collect", "inputs": {"in": "vrm.weights"}}]}
+    result = run_graph(spec)
     assert result.stats.nodes["vrm"].errors == 1
 
 

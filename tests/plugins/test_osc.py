@@ -10,9 +10,8 @@ from pythonosc.osc_bundle import OscBundle
 from pythonosc.osc_message import OscMessage
 from pythonosc.osc_server import ThreadingOSCUDPServer
 
-from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
-from facegraph.engine.testing import TESTING_TYPES
+from facegraph.engine.testing import run_node
 from facegraph.engine.values import Weights
 
 ARKIT = ["eyeBlinkLeft", "eyeLookDownLeft", "eyeLookInLeft", "eyeLookOutLeft", "eyeLookUpLeft", "eyeSquintLeft",
@@ -32,12 +31,7 @@ def frames(n=3, names=ARKIT):
     return [Weights(tuple(names), rng.random(len(names)).astype(np.float32)) for _ in range(n)]
 
 
-def run_sink(items, **config):
-    config.setdefault("status", False)  # the exact-message tests below look at the shapes alone
-    spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": items, "type": "Weights"}},
-        {"id": "osc", "type": "sink.osc", "inputs": {"weights": "src.out"}, "config": config}]}
-    return build_graph(spec, extra_types=TESTING_TYPES).run()
+SHAPES_ONLY = {"status": False}  # the exact-message tests below look at the shapes alone
 
 
 class OscReceiver:
@@ -95,7 +89,7 @@ def datagrams(sock):
 
 def test_vmc_52_shapes_exact_addresses_and_values(receiver):
     items = frames(3)
-    assert run_sink(items, protocol="vmc", port=receiver.port).exit_code == 0
+    assert run_node("sink.osc", {**SHAPES_ONLY, "protocol": "vmc", "port": receiver.port}, items, input_type="Weights").exit_code == 0
     got = receiver.wait(3 * 53)
     expected = []
     for w in items:
@@ -106,7 +100,7 @@ def test_vmc_52_shapes_exact_addresses_and_values(receiver):
 
 def test_vmc_one_bundle_per_frame_with_float32_args(raw_udp):
     items = frames(2, ["jawOpen", "eyeBlinkLeft"])
-    run_sink(items, port=raw_udp.getsockname()[1])
+    run_node("sink.osc", {**SHAPES_ONLY, "port": raw_udp.getsockname()[1]}, items, input_type="Weights")
     grams = datagrams(raw_udp)
     assert len(grams) == 2 and all(OscBundle.dgram_is_bundle(g) for g in grams)
     contents = [m for m in OscBundle(grams[0])]
@@ -116,7 +110,7 @@ def test_vmc_one_bundle_per_frame_with_float32_args(raw_udp):
 
 def test_max_datagram_splits_with_apply_last(raw_udp):
     items = frames(1)
-    run_sink(items, port=raw_udp.getsockname()[1], max_datagram=600)
+    run_node("sink.osc", {**SHAPES_ONLY, "port": raw_udp.getsockname()[1], "max_datagram": 600}, items, input_type="Weights")
     grams = datagrams(raw_udp)
     assert len(grams) > 1 and all(len(g) <= 600 for g in grams)
     messages = [(m.address, tuple(m.params)) for g in grams for m in OscBundle(g)]
@@ -126,7 +120,7 @@ def test_max_datagram_splits_with_apply_last(raw_udp):
 
 
 def test_no_bundle_sends_single_messages(raw_udp):
-    run_sink(frames(1, ["a", "b"]), port=raw_udp.getsockname()[1], bundle=False)
+    run_node("sink.osc", {**SHAPES_ONLY, "port": raw_udp.getsockname()[1], "bundle": False}, frames(1, ["a", "b"]), input_type="Weights")
     grams = datagrams(raw_udp)
     assert [OscMessage(g).address for g in grams] == ["/VMC/Ext/Blend/Val", "/VMC/Ext/Blend/Val",
                                                       "/VMC/Ext/Blend/Apply"]
@@ -134,36 +128,36 @@ def test_no_bundle_sends_single_messages(raw_udp):
 
 def test_arkit_per_shape_addresses(receiver):
     items = frames(2, ["jawOpen", "EyeBlinkLeft"])
-    run_sink(items, protocol="arkit", port=receiver.port, prefix="/face")
+    run_node("sink.osc", {**SHAPES_ONLY, "protocol": "arkit", "port": receiver.port, "prefix": "/face"}, items, input_type="Weights")
     got = receiver.wait(4)
     assert got == [(f"/face/{n}", (float(v),)) for w in items for n, v in zip(w.names, w.values)]
 
 
 def test_arkit_single_message_in_rig_order(receiver):
     items = frames(2, ["b", "a", "c"])
-    run_sink(items, protocol="arkit", port=receiver.port, prefix="/rig/shapes", single=True)
+    run_node("sink.osc", {**SHAPES_ONLY, "protocol": "arkit", "port": receiver.port, "prefix": "/rig/shapes", "single": True}, items, input_type="Weights")
     got = receiver.wait(2)
     assert got == [("/rig/shapes", tuple(float(v) for v in w.values)) for w in items]
 
 
 def test_send_failures_are_counted_not_fatal():
     # Broadcasting without SO_BROADCAST is refused by the kernel on every send.
-    result = run_sink(frames(3, ["a"]), host="255.255.255.255", port=9)
-    assert result.exit_code == 0 and result.stats.nodes["osc"].errors == 3
+    result = run_node("sink.osc", {**SHAPES_ONLY, "host": "255.255.255.255", "port": 9}, frames(3, ["a"]), input_type="Weights")
+    assert result.exit_code == 0 and result.stats.nodes["node"].errors == 3
 
 
 def test_nobody_listening_is_not_an_error():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    result = run_sink(frames(3, ["a"]), port=port)
+    result = run_node("sink.osc", {**SHAPES_ONLY, "port": port}, frames(3, ["a"]), input_type="Weights")
     assert result.exit_code == 0
 
 
 def test_bad_shape_name_for_an_address_is_a_counted_error(receiver):
     items = [Weights(("bad name",), np.array([0.5], np.float32)), Weights(("ok",), np.array([0.5], np.float32))]
-    result = run_sink(items, protocol="arkit", port=receiver.port)
-    assert result.stats.nodes["osc"].errors == 1
+    result = run_node("sink.osc", {**SHAPES_ONLY, "protocol": "arkit", "port": receiver.port}, items, input_type="Weights")
+    assert result.stats.nodes["node"].errors == 1
     assert receiver.wait(1) == [("/face/ok", (0.5,))]
 
 
@@ -171,7 +165,7 @@ def test_bad_shape_name_for_an_address_is_a_counted_error(receiver):
                                            ({"max_datagram": 10}, "max_datagram")])
 def test_config_errors(config, field):
     with pytest.raises(GraphError, match=f"config '{field}'"):
-        run_sink([], **config)
+        run_node("sink.osc", {**SHAPES_ONLY, **config}, [], input_type="Weights")
 
 
 @pytest.mark.parametrize("protocol,single", [("vmc", False), ("arkit", False), ("arkit", True)])

@@ -2,6 +2,7 @@
 portrait: a Live Link Face datagram decoder and a fake iFacialMocap receiver (both from tests of the sinks,
 written from the published formats) read the tracked face."""
 
+import pytest
 from __future__ import annotations
 
 import math
@@ -12,7 +13,7 @@ import time
 from facegraph.engine import build_graph
 from facegraph.engine.runtime import Runtime
 from facegraph.engine.spec import apply_overrides, load_spec
-from tests.plugins.face_support import PORTRAIT, REPO, model_ready
+from tests.plugins.face_support import PORTRAIT, REPO
 
 from .test_ifacialmocap import FakeReceiver, free_port
 from .test_livelink import decode
@@ -26,8 +27,8 @@ def portrait_spec(name: str, repeat: int, fps: float = 30):
     return spec
 
 
+@pytest.mark.requires_model
 def test_webcam_livelink_sends_the_portraits_face():
-    model_ready()
     receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     receiver.bind(("127.0.0.1", 0))
     spec = portrait_spec("webcam_livelink.yaml", 5)
@@ -53,8 +54,8 @@ def test_webcam_livelink_sends_the_portraits_face():
     assert abs(values["HeadYaw"]) < math.radians(45) and values["TongueOut"] == 0.0   # MediaPipe has none
 
 
+@pytest.mark.requires_model
 def test_webcam_ifacialmocap_answers_a_request_with_the_portraits_face():
-    model_ready()
     phone = free_port()
     receiver = FakeReceiver(phone)
     spec = portrait_spec("webcam_ifacialmocap.yaml", 60)

@@ -5,9 +5,10 @@ import time
 
 import numpy as np
 import pytest
+from facegraph.engine.testing import Running, run_graph
 
 
-from .iohelpers import Running, collect_spec, frame_level, run_collect, write_video
+from .iohelpers import frame_level, write_video
 
 
 def video_nodes(path, **config):
@@ -16,15 +17,15 @@ def video_nodes(path, **config):
 
 def test_reads_every_frame_bgr_with_file_timestamps(tmp_path):
     path = write_video(tmp_path / "clip.avi", 20, fps=25)
-    result, packets = run_collect(video_nodes(path), "src.frame")
-    assert result.exit_code == 0
-    assert [p.seq for p in packets] == list(range(20))
-    assert [frame_level(p.value) for p in packets] == list(range(20))
-    frame = packets[0].value
+    run = run_graph(video_nodes(path), "src.frame")
+    assert run.exit_code == 0
+    assert [p.seq for p in run.packets] == list(range(20))
+    assert [frame_level(p.value) for p in run.packets] == list(range(20))
+    frame = run.packets[0].value
     assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and not frame.flags.writeable
-    media = [p.t - packets[0].t for p in packets]
+    media = [p.t - run.packets[0].t for p in run.packets]
     np.testing.assert_allclose(media, np.arange(20) / 25, atol=1e-6)
-    assert all(p.source == "src" for p in packets)
+    assert all(p.source == "src" for p in run.packets)
 
 
 def test_bgr_channel_order(tmp_path):
@@ -34,22 +35,21 @@ def test_bgr_channel_order(tmp_path):
     for _ in range(3):
         writer.write(np.tile(np.array([0, 0, 255], np.uint8), (32, 32, 1)))  # pure red, BGR
     writer.release()
-    _, packets = run_collect(video_nodes(path), "src.frame")
+    packets = run_graph(video_nodes(path), "src.frame").packets
     b, g, r = packets[0].value.reshape(-1, 3).mean(0)
     assert r > 200 and b < 40 and g < 40
 
 
 def test_start_and_end_select_seconds_and_keep_file_frame_index(tmp_path):
     path = write_video(tmp_path / "clip.avi", 30, fps=25)
-    _, packets = run_collect(video_nodes(path, start=0.2, end=0.6), "src.frame")
+    packets = run_graph(video_nodes(path, start=0.2, end=0.6), "src.frame").packets
     assert [p.seq for p in packets] == list(range(5, 15))
     assert [frame_level(p.value) for p in packets] == list(range(5, 15))
 
 
 def test_loop_keeps_seq_and_time_increasing(tmp_path):
     path = write_video(tmp_path / "clip.avi", 5, fps=25)
-    spec, bucket = collect_spec(video_nodes(path, loop=True), "src.frame")
-    running = Running(spec, bucket)
+    running = Running(video_nodes(path, loop=True), "src.frame")
     running.wait_for(lambda: len(running.packets) >= 12)
     assert running.stop().exit_code == 0
     packets = running.packets[:12]
@@ -61,8 +61,8 @@ def test_loop_keeps_seq_and_time_increasing(tmp_path):
 def test_realtime_paces_at_the_file_rate(tmp_path):
     path = write_video(tmp_path / "clip.avi", 10, fps=25)
     started = time.monotonic()
-    result, packets = run_collect(video_nodes(path, realtime=True), "src.frame")
-    assert len(packets) == 10
+    run = run_graph(video_nodes(path, realtime=True), "src.frame")
+    assert len(run.packets) == 10
     assert time.monotonic() - started >= 9 / 25  # 9 frame intervals cannot pass faster
 
 
@@ -71,12 +71,12 @@ def test_truncated_file_stops_cleanly_and_reports_frames_read(tmp_path, caplog):
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
     with caplog.at_level(logging.INFO, logger="facegraph"):
-        result, packets = run_collect(video_nodes(path), "src.frame")
-    assert result.exit_code == 0
-    assert 0 < len(packets) < 40
-    assert [frame_level(p.value) for p in packets] == list(range(len(packets)))
+        run = run_graph(video_nodes(path), "src.frame")
+    assert run.exit_code == 0
+    assert 0 < len(run.packets) < 40
+    assert [frame_level(p.value) for p in run.packets] == list(range(len(run.packets)))
     broke = [r.getMessage() for r in caplog.records if "stream broke" in r.getMessage()]
-    assert broke and f"read {len(packets)} frames" in broke[0]
+    assert broke and f"read {len(run.packets)} frames" in broke[0]
 
 
 def test_corrupt_bytes_mid_file_never_crash(tmp_path):
@@ -85,10 +85,10 @@ def test_corrupt_bytes_mid_file_never_crash(tmp_path):
     mid = len(data) // 2
     data[mid:mid + 3000] = bytes((i * 7919) % 256 for i in range(3000))
     path.write_bytes(bytes(data))
-    result, packets = run_collect(video_nodes(path), "src.frame")
-    assert result.exit_code == 0
-    assert 0 < len(packets) <= 40
-    assert all(p.value.shape == (48, 64, 3) for p in packets)
+    run = run_graph(video_nodes(path), "src.frame")
+    assert run.exit_code == 0
+    assert 0 < len(run.packets) <= 40
+    assert all(p.value.shape == (48, 64, 3) for p in run.packets)
 
 
 @pytest.mark.parametrize("make, expected", [
@@ -126,8 +126,5 @@ def test_truncated_mp4_without_index_is_a_start_error(tmp_path, write_graph, cli
 
 def test_end_before_start_is_a_validation_error(tmp_path):
     from facegraph.engine.errors import GraphError
-    spec, _ = collect_spec(video_nodes(tmp_path / "x.mp4", start=2.0, end=1.0), "src.frame")
-    from facegraph.engine import build_graph
-    from facegraph.engine.testing import TESTING_TYPES
     with pytest.raises(GraphError, match="'end'"):
-        build_graph(spec, extra_types=TESTING_TYPES)
+        run_graph(video_nodes(tmp_path / "x.mp4", start=2.0, end=1.0), "src.frame")

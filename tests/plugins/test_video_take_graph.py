@@ -1,13 +1,15 @@
 """graphs/video_to_csv.yaml: a video of the sample portrait -> a Live Link Face take, via the real CLI."""
 
+import pytest
+
 from tests.conftest import run_facegraph
-from tests.plugins.face_support import REPO, model_ready, on_canvas, portrait, write_clip
+from tests.plugins.face_support import REPO, on_canvas, portrait, write_clip
 
 from .test_csv_take import LLF_HEADER, read_like_epic
 
 
+@pytest.mark.requires_model
 def test_video_to_csv_take_has_one_row_per_frame_and_the_smile(tmp_path):
-    model_ready()
     image = portrait()
     frames = [on_canvas(image, (640, 480), (60 + 4 * i, -16 + 2 * i)) for i in range(6)]
     clip = write_clip(tmp_path / "clip.avi", frames)

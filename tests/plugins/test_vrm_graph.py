@@ -1,5 +1,6 @@
 """graphs/webcam_vrm_vmc.yaml runs with its camera swapped for the sample portrait: VRM clips and bones arrive."""
 
+import pytest
 from __future__ import annotations
 
 import math
@@ -9,13 +10,13 @@ from pythonosc.osc_bundle import OscBundle
 
 from facegraph.engine import build_graph
 from facegraph.engine.spec import apply_overrides, load_spec
-from tests.plugins.face_support import PORTRAIT, REPO, model_ready
+from tests.plugins.face_support import PORTRAIT, REPO
 
 from .test_mapper_vrm import SPEC_VRM0
 
 
+@pytest.mark.requires_model
 def test_webcam_vrm_vmc_sends_vrm0_clips_head_and_eye_bones():
-    model_ready()
     receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     receiver.bind(("127.0.0.1", 0))
     spec = load_spec(REPO / "graphs" / "webcam_vrm_vmc.yaml")

@@ -15,11 +15,10 @@ from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.engine.face_values import (Expression, Face, FaceExpression, FaceLandmarks, Faces, Landmarks,
                                           Pose)
-from facegraph.engine.testing import TESTING_TYPES
+from facegraph.engine.testing import TESTING_TYPES, Running, collect, run_graph
 from facegraph.engine.values import Weights
 from facegraph.plugins.wire import WireError, decode_message, encode_end, encode_packet
 
-from .iohelpers import Running, collect_spec, run_collect
 
 
 def free_port() -> int:
@@ -161,19 +160,19 @@ def test_source_drops_and_counts_bad_messages_and_keeps_going():
     try:
         nodes = [{"id": "rx", "type": "source.zmq",
                   "config": {"endpoint": f"tcp://127.0.0.1:{port}", "max_bytes": 1000}}]
-        spec, bucket = collect_spec(nodes, "rx.out")
-        running = Running(spec, bucket)
+        running = Running(nodes, "rx.out")
         assert pub.poll(10000) and pub.recv() == b"\x01"  # the subscription arrived
         good = Weights(("a",), np.array([0.5], np.float32))
         pub.send(b"not msgpack")
         pub.send(encode_packet(np.zeros((8, 8, 3), np.uint8), 1, 0.0, "s"))  # a Frame on a Weights source
+        pub.send(encode_packet(Weights(("a",) * 300, np.zeros(300, np.float32)), 2, 0.0, "s"))  # > max_bytes
         pub.send(encode_packet(good, 3, 2.0, "s"))
         pub.send(encode_end("s"))
         running.thread.join(10)
         result = running.result
         assert result.exit_code == 0
         assert [(p.seq, p.t, p.value.as_dict()) for p in running.packets] == [(3, 2.0, {"a": 0.5})]
-        assert result.stats.nodes["rx"].errors == 2   # over max_bytes: tests/plugins/test_zmq_limits.py
+        assert result.stats.nodes["rx"].errors == 3
     finally:
         pub.close(0)
 
@@ -184,8 +183,7 @@ def test_an_untyped_source_survives_a_message_nested_a_thousand_deep():
     port = pub.bind_to_random_port("tcp://127.0.0.1")
     try:
         nodes = [{"id": "rx", "type": "source.zmq", "config": {"endpoint": f"tcp://127.0.0.1:{port}", "type": "Any"}}]
-        spec, bucket = collect_spec(nodes, "rx.out")
-        running = Running(spec, bucket)
+        running = Running(nodes, "rx.out")
         assert pub.poll(10000) and pub.recv() == b"\x01"
         pub.send(msgpack.packb({"v": 1, "kind": "packet", "seq": 1, "t": 0.0, "source": "s", "type": "Any",
                                 "payload": _nested(1000, list)}))           # 1 KB that used to kill the source
@@ -204,8 +202,7 @@ def test_in_process_frames_and_expression_round_trip():
     values = [sample_values()["Expression"]] * 3
     rx_nodes = [{"id": "rx", "type": "source.zmq",
                  "config": {"endpoint": f"tcp://127.0.0.1:{port}", "type": "Expression"}}]
-    spec, bucket = collect_spec(rx_nodes, "rx.out")
-    running = Running(spec, bucket)
+    running = Running(rx_nodes, "rx.out")
     tx = {"version": 1, "nodes": [
         {"id": "src", "type": "testing.list", "config": {"items": values, "type": "Expression"}},
         {"id": "tx", "type": "sink.zmq", "inputs": {"in": "src.out"},
@@ -249,14 +246,13 @@ nodes:
 
 def test_config_errors():
     for config, field in [({"endpoint": "http://x"}, "endpoint"), ({"type": "Weight"}, "type")]:
-        spec, _ = collect_spec([{"id": "rx", "type": "source.zmq", "config": config}], "rx.out")
         with pytest.raises(GraphError, match=f"config '{field}'"):
-            build_graph(spec, extra_types=TESTING_TYPES)
+            run_graph([{"id": "rx", "type": "source.zmq", "config": config}], "rx.out")
 
 
 def test_frame_typed_source_feeds_a_frame_input():
-    spec, _ = collect_spec([{"id": "rx", "type": "source.zmq", "config": {"type": "Frame"}}], "rx.out")
-    graph = build_graph(spec, extra_types=TESTING_TYPES)
+    graph = build_graph({"version": 1, "nodes": [{"id": "rx", "type": "source.zmq", "config": {"type": "Frame"}},
+                                                 collect("c", "rx.out")]}, extra_types=TESTING_TYPES)
     assert str(graph.port_types[("rx", "out")]) == "Frame"
 
 
@@ -277,8 +273,7 @@ def test_a_live_receiver_is_not_stopped_by_a_peers_end_message():
     port = pub.bind_to_random_port("tcp://127.0.0.1")
     try:
         nodes = [{"id": "rx", "type": "source.zmq", "config": {"endpoint": f"tcp://127.0.0.1:{port}"}}]
-        spec, bucket = collect_spec(nodes, "rx.out", mode="live")
-        running = Running(spec, bucket)
+        running = Running(nodes, "rx.out", mode="live")
         assert pub.poll(10000) and pub.recv() == b"\x01"
         pub.send(encode_end("intruder"))
         good = Weights(("a",), np.array([0.5], np.float32))
