@@ -6,7 +6,6 @@ import glob
 import logging
 import os
 import re
-import time
 
 import cv2
 import numpy as np
@@ -118,8 +117,7 @@ class ImageSource(Source):
 
     def produce(self):
         cfg = self.config
-        period = 1.0 / cfg.fps if cfg.fps > 0 else 0.0
-        start = time.monotonic()
+        pace = self.ctx.pacer(cfg.fps)
         seq = 0
         rounds = 0
         while cfg.repeat == 0 or rounds < cfg.repeat:
@@ -130,10 +128,8 @@ class ImageSource(Source):
                     if path not in self._too_large:
                         self.ctx.count_error(ValueError(f"cannot decode image {path}"), seq)
                     continue
-                if period:
-                    delay = start + seq * period - time.monotonic()
-                    if delay > 0 and not self.ctx.sleep(delay):
-                        return
+                if not pace.wait(seq):
+                    return
                 yield self.packet(image, seq)
                 seq += 1
                 emitted_this_round += 1

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
@@ -60,15 +59,12 @@ class SineSource(Source):
         cfg = self.config
         names = tuple(cfg.names)
         rng = np.random.default_rng(cfg.seed)
-        period = 1.0 / cfg.fps if cfg.fps > 0 else 0.0
-        start = time.monotonic()
+        pace = self.ctx.pacer(cfg.fps)
         n = 0
         block = np.empty((0, len(names)), np.float32)
         while cfg.count == 0 or n < cfg.count:
-            if period:
-                delay = start + n * period - time.monotonic()
-                if delay > 0 and not self.ctx.sleep(delay):
-                    return
+            if not pace.wait(n):
+                return
             row = n % self.BLOCK
             if row == 0:
                 values = self.clean_block(n, self.BLOCK)

@@ -124,10 +124,8 @@ class VideoSource(Source):
                 if anchor is None:
                     anchor = time.monotonic()
                 t = anchor + media
-                if cfg.realtime:
-                    delay = t - time.monotonic()
-                    if delay > 0 and not self.ctx.sleep(delay):
-                        return
+                if cfg.realtime and not self.ctx.sleep_until(t):
+                    return
                 seq = index if seq is None or index > seq else seq + 1
                 frame.setflags(write=False)  # shared by every consumer of the packet
                 yield self.packet(frame, seq, t, captured=cfg.realtime)  # paced: t is when it is "captured"
