@@ -21,6 +21,7 @@ log = logging.getLogger("facegraph")
 
 DEFAULT_CAPACITY = {LATEST: 1, BLOCK: 256}  # a port type's `block_capacity` overrides BLOCK
 EXIT_OK, EXIT_FATAL, EXIT_SIGINT, EXIT_SIGTERM = 0, 1, 130, 143
+EXIT_LOST = 3   # an offline graph finished, but a sink counted errors: packets it did not deliver (2 is argparse's)
 ERROR_LOG_INTERVAL = 5.0  # seconds between repeated error lines of one node
 
 
@@ -135,6 +136,8 @@ class _NodeRunner:
         finally:
             try:
                 self.node.close()
+            except (FatalNodeError, NodeError) as exc:   # e.g. a take's last rows did not reach the disk
+                self.runtime.fatal(f"node '{self.node.id}' ({self.stats.type_name}): {exc}")
             except Exception as exc:
                 log.error("node '%s': close failed: %s: %s", self.node.id, type(exc).__name__, exc)
             for edges in self.outputs.values():
@@ -348,6 +351,12 @@ class Runtime:
         for runner in self.runners.values():
             runner.collect_drops()
         stats = GraphStats({nid: r.stats for nid, r in self.runners.items()}, time.monotonic() - started)
+        if self.exit_code == EXIT_OK and self.graph.mode == "offline":   # live: drops and failed sends are by design
+            lost = [f"sink '{nid}' counted {r.stats.errors} error{'s' if r.stats.errors > 1 else ''}"
+                    for nid, r in self.runners.items() if is_sink(r.node) and r.stats.errors]
+            if lost:   # a take missing rows must not look like a clean run to a script
+                return RunResult(EXIT_LOST, stats, f"finished, but {', '.join(lost)} (packets it could not "
+                                                   f"deliver, or bad peer messages; see the log or --stats)")
         return RunResult(self.exit_code, stats, self.fatal_message)
 
     def _wait(self, tick=None) -> None:

@@ -15,6 +15,7 @@ from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
 
 from .head import live_link_angles
+from .last_line import cut_to_last_line
 
 log = logging.getLogger("facegraph")
 
@@ -151,23 +152,30 @@ class CsvSink(Sink):
                 self._last_flush = now
         except OSError as exc:   # a full disk mid-take: stop with exit 1 and say how far the take got
             self._failed = True
+            self._close_quietly()
+            cut_to_last_line(self.config.path)   # the kernel took part of a row: keep whole rows only
             raise FatalNodeError(f"cannot write {self.config.path}: {exc.strerror or exc}; the take stops "
-                                 f"after at most {self.rows} rows") from None
+                                 f"after at most {self.rows} rows, at its last complete row") from None
         self.rows += 1
+
+    def _close_quietly(self) -> None:
+        """Close after a failed write; the buffered rest cannot be written either."""
+        try:
+            self._file.close()
+        except OSError:
+            pass
 
     def close(self):
         file = getattr(self, "_file", None)
-        if file is None:
+        if file is None or getattr(self, "_failed", False):
             return
         try:
             file.close()
-        except OSError as exc:   # the last buffered rows did not reach the disk
-            if not getattr(self, "_failed", False):
-                log.error("sink '%s': the last rows of %s were not written: %s", self.id, self.config.path,
-                          exc.strerror or exc)
-            return
-        if not getattr(self, "_failed", False):
-            log.info("sink '%s': wrote %d rows to %s", self.id, self.rows, self.config.path)
+        except OSError as exc:   # the last buffered rows did not reach the disk: exit 1, as mid-take
+            cut_to_last_line(self.config.path)
+            raise FatalNodeError(f"cannot write {self.config.path}: {exc.strerror or exc}; the last buffered "
+                                 f"rows of {self.rows} were lost, the take ends at its last complete row") from None
+        log.info("sink '%s': wrote %d rows to %s", self.id, self.rows, self.config.path)
 
 
 @hookimpl

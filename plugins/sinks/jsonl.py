@@ -11,6 +11,8 @@ from facegraph.engine.errors import FatalNodeError
 from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.values import to_jsonable
 
+from .last_line import cut_to_last_line
+
 log = logging.getLogger("facegraph")
 
 
@@ -48,6 +50,13 @@ class JsonlSink(Sink):
             self._file.write(line + "\n")
             self._file.flush()
         except OSError as exc:   # a full disk: stop with exit 1, never report lines that were not written
+            if self._owned:
+                self._file, file = None, self._file
+                try:
+                    file.close()   # its buffered rest fails too; closed first, so nothing lands after the cut
+                except OSError:
+                    pass
+                cut_to_last_line(self.config.path)   # a line the kernel took only part of
             raise FatalNodeError(f"cannot write {self.config.path}: {exc.strerror or exc}; "
                                  f"{self._lines} complete lines were written") from None
         self._lines += 1

@@ -216,4 +216,4 @@ def test_live_60fps_with_nobody_listening_then_a_receiver_appearing():
 def test_send_failures_are_counted_drops_not_fatal():
     # Broadcasting without SO_BROADCAST is refused by the kernel on every send: a receiver we cannot reach.
     result = run([w() for _ in range(3)], host="255.255.255.255", port=9)
-    assert result.exit_code == 0 and result.stats.nodes["ll"].errors == 3
+    assert result.exit_code == 3 and result.stats.nodes["ll"].errors == 3   # ran to the end; 3: a sink lost packets

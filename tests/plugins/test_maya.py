@@ -88,7 +88,7 @@ def test_fake_port_closes_on_oversized_command_like_the_docs_say(maya):
 
 def test_maya_error_is_logged_with_its_command(maya, caplog):
     result = maya_graph([w([0.5, 0.5])] * 3, port=maya.port, blendshape="blendShape9").run()
-    assert result.exit_code == 0 and result.stats.nodes["maya"].errors == 3
+    assert result.exit_code == 3 and result.stats.nodes["maya"].errors == 3   # ran to the end; 3: keys were lost
     logged = [r.getMessage() for r in caplog.records if "Maya error" in r.getMessage()]
     assert len(logged) == 1
     assert "No object matches name: blendShape9.jawOpen" in logged[0]

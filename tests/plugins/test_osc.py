@@ -143,7 +143,7 @@ def test_arkit_single_message_in_rig_order(receiver):
 def test_send_failures_are_counted_not_fatal():
     # Broadcasting without SO_BROADCAST is refused by the kernel on every send.
     result = run_node("sink.osc", {**SHAPES_ONLY, "host": "255.255.255.255", "port": 9}, frames(3, ["a"]), input_type="Weights")
-    assert result.exit_code == 0 and result.stats.nodes["node"].errors == 3
+    assert result.exit_code == 3 and result.stats.nodes["node"].errors == 3   # ran to the end; 3: a sink lost packets
 
 
 def test_nobody_listening_is_not_an_error():
