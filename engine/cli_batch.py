@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .commands import Command
+from .hookspecs import hookimpl
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the `batch` subcommand on the main parser's subparsers."""
@@ -38,9 +41,16 @@ def run(args: argparse.Namespace) -> int:
     if args.address and args.engine != "ray":
         raise FacegraphError("--address: only with --engine ray")
     if args.engine == "ray":
-        from .ray_support import import_ray
-        import_ray()   # a missing extra is one line before any work
+        from .ray_support import check_address, import_ray
+        import_ray()   # a missing extra, an address where nothing answers: one line before any work
+        if args.address and args.address != "auto":
+            check_address(args.address)
     plan = make_plan(args.graph, args.inputs, args.out, args.overrides)
     report = run_batch(plan, args.engine, args.workers, args.address, args.report, progress=not args.quiet,
                        stream=sys.stderr)
     return 1 if report["failed"] else 0
+
+
+@hookimpl
+def facegraph_cli_commands():
+    return [Command(add_parser, run)]

@@ -148,8 +148,10 @@ def _check(args: argparse.Namespace) -> None:
     if args.engine == "ray":
         if args.renderer != "builtin":
             raise FacegraphError(f"--engine ray: runs --renderer builtin only, not {args.renderer}")
-        from facegraph.engine.ray_support import import_ray
-        import_ray()   # a missing extra is one line before any work
+        from facegraph.engine.ray_support import check_address, import_ray
+        import_ray()   # a missing extra, an address where nothing answers: one line before any work
+        if args.address and args.address != "auto":
+            check_address(args.address)
 
 
 def _common(args: argparse.Namespace) -> dict:

@@ -1,0 +1,196 @@
+"""Real Ray: a two-node cluster on 127.0.0.1 (`ray start --head` + `ray start --address`), started and
+stopped here for the whole module. `facegraph batch --engine ray` equals the local engine, survives a
+worker process killed mid-batch, and `rig train --engine ray` builds the local pool's data set.
+
+Without Ray installed these tests skip, unless FACEGRAPH_REQUIRE_RAY is set (.ci/run sets it): then
+they fail, so CI never passes by skipping them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.conftest import REPO, run_facegraph
+from tests.engine.batch_support import DETERMINISTIC, GRAPH, make_clips, outputs
+
+OBJECT_STORE = str(80 * 1024 * 1024)   # per node: small, the clips are a few hundred KB
+
+
+def _require_ray():
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        if os.environ.get("FACEGRAPH_REQUIRE_RAY"):
+            pytest.fail("FACEGRAPH_REQUIRE_RAY is set but Ray is not installed: pip install -e '.[ray]'")
+        pytest.skip("Ray is not installed (pip install 'facegraph[ray]')")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_for_nodes(address: str, count: int, timeout: float = 90) -> None:
+    code = ("import ray, sys, time, logging\n"
+            "ray.init(address=sys.argv[1], logging_level=logging.ERROR, log_to_driver=False)\n"
+            "deadline = time.time() + float(sys.argv[3])\n"
+            "while sum(n['Alive'] for n in ray.nodes()) < int(sys.argv[2]) and time.time() < deadline:\n"
+            "    time.sleep(0.2)\n"
+            "sys.exit(0 if sum(n['Alive'] for n in ray.nodes()) >= int(sys.argv[2]) else 1)\n")
+    done = subprocess.run([sys.executable, "-c", code, address, str(count), str(timeout)], capture_output=True,
+                          text=True, timeout=timeout + 30)
+    assert done.returncode == 0, f"the Ray cluster did not reach {count} nodes: {done.stderr[-2000:]}"
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """(address, worker model store): two nodes of 1 CPU each; their processes have an empty FACEGRAPH_HOME,
+    so the face model can only reach them through the object store."""
+    _require_ray()
+    ray_exe = str(Path(sys.executable).with_name("ray"))
+    temp = tempfile.mkdtemp(prefix="fgray-")     # short: Ray's socket paths must fit in 107 bytes
+    worker_home = Path(temp) / "worker-home"
+    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0", FACEGRAPH_HOME=str(worker_home))
+    port = _free_port()
+    address = f"127.0.0.1:{port}"
+    common = ["--block", "--node-ip-address=127.0.0.1", "--num-cpus=1", f"--object-store-memory={OBJECT_STORE}",
+              "--disable-usage-stats"]
+    started = []
+    log = open(Path(temp) / "ray-start.log", "w")
+    try:
+        started.append(subprocess.Popen([ray_exe, "start", "--head", f"--port={port}", "--include-dashboard=false",
+                                         f"--temp-dir={temp}/t", *common], env=env, stdout=log, stderr=log,
+                                        start_new_session=True))
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                assert time.monotonic() < deadline and started[0].poll() is None, (Path(temp) / "ray-start.log").read_text()
+                time.sleep(0.2)
+        started.append(subprocess.Popen([ray_exe, "start", f"--address={address}", *common], env=env, stdout=log,
+                                        stderr=log, start_new_session=True))
+        _wait_for_nodes(address, 2)
+        yield address, worker_home
+    finally:
+        # `ray start --block` stops what it started on SIGINT within seconds (SIGTERM drains for 30 s);
+        # each was started in a session of its own, so its group holds only our cluster's processes
+        for process in reversed(started):
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGINT)
+        for process in started:
+            try:
+                process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
+        log.close()
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def takes(tmp_path_factory):
+    """Six short clips and the local engine's outputs for them."""
+    folder = tmp_path_factory.mktemp("ray-takes")
+    clips = make_clips(folder / "clips", 6, 10)
+    done = run_facegraph("batch", GRAPH, "--inputs", folder / "clips" / "*.avi", "--out", folder / "local",
+                         "--workers", "2", "--quiet", *DETERMINISTIC, cwd=REPO, timeout=180)
+    assert done.returncode == 0, done.stderr
+    local = outputs(folder / "local")
+    assert sorted(local) == [f"take{k}.csv" for k in range(6)]
+    return clips, local
+
+
+def _batch(address, clips, out, **kwargs):
+    return run_facegraph("batch", GRAPH, "--inputs", clips[0].parent / "*.avi", "--out", out, "--engine", "ray",
+                         "--address", address, "--quiet", *DETERMINISTIC, cwd=REPO, timeout=180, **kwargs)
+
+
+def test_ray_batch_gives_the_local_engines_outputs(cluster, takes, tmp_path):
+    address, worker_home = cluster
+    clips, local = takes
+    done = _batch(address, clips, tmp_path / "out")
+    assert done.returncode == 0, done.stderr
+    assert outputs(tmp_path / "out") == local                 # byte for byte, all six
+    report = json.loads((tmp_path / "out" / "batch-report.json").read_text())
+    assert report["engine"] == "ray" and [r["status"] for r in report["inputs"]] == ["done"] * 6
+    assert [r["frames"] for r in report["inputs"]] == [10] * 6
+    # the workers' own model store got the face model from the driver (they started with none)
+    assert (worker_home / "models" / "mediapipe-face-landmarker" / "face_landmarker.task").is_file()
+
+
+def _ray_task_pids() -> list[int]:
+    """Ray worker processes running a batch task right now (Ray titles them ray::<function>)."""
+    listing = subprocess.run(["ps", "-eo", "pid=,args="], capture_output=True, text=True).stdout
+    return [int(line.split()[0]) for line in listing.splitlines() if line.split()[1:2] == ["ray::_ray_task"]]
+
+
+def test_a_worker_killed_mid_batch_is_retried_and_every_output_written_once(cluster, takes, tmp_path):
+    address, _ = cluster
+    clips, local = takes
+    exe = Path(sys.executable).with_name("facegraph")
+    batch = subprocess.Popen([str(exe), "batch", str(GRAPH), "--inputs", str(clips[0].parent / "*.avi"), "--out",
+                              str(tmp_path / "out"), "--engine", "ray", "--address", address, "--quiet",
+                              *DETERMINISTIC], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    killed = None
+    deadline = time.monotonic() + 120
+    while killed is None and time.monotonic() < deadline and batch.poll() is None:
+        pids = _ray_task_pids()
+        if pids:
+            os.kill(pids[0], signal.SIGKILL)
+            killed = pids[0]
+        time.sleep(0.02)
+    _, err = batch.communicate(timeout=180)
+    assert killed is not None, "no Ray task was seen running to kill"
+    assert batch.returncode == 0, err
+    assert outputs(tmp_path / "out") == local                 # complete, byte for byte
+    report = json.loads((tmp_path / "out" / "batch-report.json").read_text())
+    assert sorted(os.path.basename(r["input"]) for r in report["inputs"]) == [c.name for c in clips]   # once each
+    assert all(r["status"] == "done" for r in report["inputs"])
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted([*local, "batch-report.json"])
+
+
+def test_rig_train_on_ray_builds_the_local_data_set(cluster, tmp_path):
+    address, _ = cluster
+    rig = REPO / "graphs" / "rigs" / "facs50" / "rig.yaml"
+    common = ["rig", "train", rig, "--samples", "200", "--epochs", "2", "--quiet"]
+    local = run_facegraph(*common, "--out", tmp_path / "l" / "m.onnx", "--save-data", tmp_path / "l.npz",
+                          cwd=REPO, timeout=240)
+    assert local.returncode == 0, local.stderr
+    ray = run_facegraph(*common, "--out", tmp_path / "r" / "m.onnx", "--save-data", tmp_path / "r.npz",
+                        "--engine", "ray", "--address", address, cwd=REPO, timeout=240)
+    assert ray.returncode == 0, ray.stderr
+    with np.load(tmp_path / "l.npz") as a, np.load(tmp_path / "r.npz") as b:
+        assert len(a["weights"]) > 150
+        for key in ("weights", "features", "views"):
+            assert a[key].tobytes() == b[key].tobytes(), key      # bit for bit, in sample order
+        assert json.loads(str(b["meta"]))["engine"] == "ray"
+
+
+def test_an_address_where_no_cluster_answers_is_one_line(tmp_path, cli, takes):
+    _require_ray()
+    clips, _ = takes
+    port = _free_port()   # nothing listens there
+    code, out, err = cli("batch", GRAPH, "--inputs", clips[0], "--out", tmp_path / "o", "--engine", "ray",
+                         "--address", f"127.0.0.1:{port}")
+    assert (code, out, err) == (1, "", f"facegraph: --address 127.0.0.1:{port}: no Ray cluster answers there "
+                                       "(Connection refused)\n")
+    assert not (tmp_path / "o").exists()
+    code, _, err = cli("rig", "train", REPO / "graphs" / "rigs" / "facs50" / "rig.yaml", "--out", tmp_path / "m.onnx",
+                       "--engine", "ray", "--address", f"127.0.0.1:{port}")
+    assert (code, err) == (1, f"facegraph: --address 127.0.0.1:{port}: no Ray cluster answers there "
+                              "(Connection refused)\n")
