@@ -1,4 +1,4 @@
-"""The `facegraph` command: run, validate, nodes, describe, devices (models, rig: their own modules)."""
+"""The `facegraph` command: run, validate, nodes, describe here; every other subcommand from a plugin hook."""
 
 from __future__ import annotations
 
@@ -9,16 +9,23 @@ import os
 import sys
 from importlib import metadata
 
+from .commands import add_commands
 from .errors import FacegraphError, GraphError, GraphErrors
 from .graph import load_graph
-from .registry import load_registry
-from . import cli_batch
-from . import cli_devices
-from . import cli_keys
-from . import cli_models
-from . import cli_rig
+from .registry import load_registry, plugin_manager
 
 log = logging.getLogger("facegraph")
+
+# Modules whose facegraph_cli_commands hook adds a subcommand (engine/commands.py); registered like
+# third-party plugins, whose commands come through the same hook. A new command: a module with
+# add_parser(sub), run(args) and that hook, listed here (or in a plugin package's entry points).
+BUILTIN_COMMANDS: tuple[str, ...] = (
+    "facegraph.engine.cli_batch",
+    "facegraph.engine.cli_keys",
+    "facegraph.engine.cli_models",
+    "facegraph.plugins.rigs.cli",
+    "facegraph.plugins.sources.cli",
+)
 
 
 def _version() -> str:
@@ -52,11 +59,10 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("nodes", help="list node types")
     describe = sub.add_parser("describe", help="show a node type's ports and config")
     describe.add_argument("type", metavar="TYPE")
-    cli_batch.add_parser(sub)
-    cli_devices.add_parser(sub)
-    cli_keys.add_parser(sub)
-    cli_models.add_parser(sub)
-    cli_rig.add_parser(sub)
+    for name, run_command in (("run", _cmd_run), ("validate", _cmd_validate), ("nodes", _cmd_nodes),
+                              ("describe", _cmd_describe)):
+        sub.choices[name].set_defaults(run_command=run_command)
+    add_commands(sub, plugin_manager(BUILTIN_COMMANDS)[0])
     return parser
 
 
@@ -128,18 +134,18 @@ def _cmd_describe(args) -> int:
     return 0
 
 
-COMMANDS = {"run": _cmd_run, "validate": _cmd_validate, "nodes": _cmd_nodes, "describe": _cmd_describe,
-            "batch": cli_batch.run,
-            "devices": cli_devices.run, "keys": cli_keys.run, "models": cli_models.run, "rig": cli_rig.run}
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point; every user mistake ends as one line on stderr and exit status 1."""
-    args = _parser().parse_args(argv)
+    try:
+        parser = _parser()   # loads the command plugins: a broken one is one line, not a traceback
+    except FacegraphError as exc:
+        print(f"facegraph: {exc}", file=sys.stderr)
+        return 1
+    args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.INFO,
                         format="facegraph: %(message)s", stream=sys.stderr)
     try:
-        return COMMANDS[args.command](args)
+        return args.run_command(args)
     except FacegraphError as exc:
         if args.debug:
             raise

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 
 from . import keys
+from .commands import Command
+from .hookspecs import hookimpl
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -37,3 +39,8 @@ def run(args: argparse.Namespace) -> int:
         for name, public, has_secret in rows:
             print(f"{name:<{width}}  {public}  {'pair (secret here)' if has_secret else 'public only (a peer)'}")
     return 0
+
+
+@hookimpl
+def facegraph_cli_commands():
+    return [Command(add_parser, run)]

@@ -1,4 +1,4 @@
-"""Hook specifications for facegraph plugins (pluggy project name "facegraph")."""
+"""Hook specifications for facegraph plugins (pluggy project name "facegraph"); docs/plugins.md lists them."""
 
 import pluggy
 
@@ -14,3 +14,18 @@ def facegraph_node_types():
 @hookspec
 def facegraph_regressors():
     """Return a list of stage-1 Regressor subclasses (engine/regressor.py); each becomes a node and a `rig train --regressor`."""
+
+
+@hookspec
+def facegraph_port_types():
+    """Return a list of PortType objects (engine/ports.py) this plugin's nodes use; names must be unique."""
+
+
+@hookspec
+def facegraph_models():
+    """Return a list of ModelSpec entries (engine/models.py) for the model store: `facegraph models install NAME`."""
+
+
+@hookspec
+def facegraph_cli_commands():
+    """Return a list of Command(add_parser, run) (engine/commands.py): `facegraph NAME ...` subcommands."""

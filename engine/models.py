@@ -77,15 +77,23 @@ def home() -> Path:
     return platform_dir("cache") / "models"
 
 
+def catalogue() -> dict[str, ModelSpec]:
+    """The built-in entries, then those plugins add through the `facegraph_models` hook."""
+    from .registry import load_registry
+
+    return {**CATALOGUE, **load_registry().models}
+
+
 def spec(name: str) -> ModelSpec:
     """The catalogue entry called `name`; ModelError naming the known ones otherwise."""
     from .errors import did_you_mean
 
-    try:
-        return CATALOGUE[name]
-    except KeyError:
-        raise ModelError(f"unknown model '{name}'{did_you_mean(name, CATALOGUE)} "
-                         f"(known: {', '.join(CATALOGUE)})") from None
+    if name in CATALOGUE:
+        return CATALOGUE[name]   # the built-in model: no plugin loading on the way to a graph's first frame
+    known = catalogue()
+    if name not in known:
+        raise ModelError(f"unknown model '{name}'{did_you_mean(name, known)} (known: {', '.join(known)})")
+    return known[name]
 
 
 def model_path(name: str) -> Path:

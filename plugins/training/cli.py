@@ -1,4 +1,4 @@
-"""Arguments and actions of `facegraph rig train` and `facegraph rig eval` (registered by engine/cli_rig.py).
+"""Arguments and actions of `facegraph rig train` and `facegraph rig eval` (registered by plugins/rigs/cli.py).
 
 Only argparse is imported at module level, so `facegraph --help` stays fast.
 """

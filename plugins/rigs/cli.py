@@ -1,7 +1,8 @@
 """`facegraph rig ACTION`: work with rig files (render, and train/eval mappers: plugins/training/cli.py).
 
 Each action is one entry of ACTIONS: (help, add_arguments(parser), run(args) -> exit code).
-Rig code is imported inside the actions, so `facegraph --help` stays fast.
+Rig code is imported inside the actions, so `facegraph --help` stays fast. The command comes
+from this plugin's `facegraph_cli_commands` hook (engine/commands.py).
 """
 
 from __future__ import annotations
@@ -11,9 +12,10 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
+from facegraph.engine.commands import Command
+from facegraph.engine.errors import FacegraphError
+from facegraph.engine.hookspecs import hookimpl
 from facegraph.plugins.training import cli as training_cli
-
-from .errors import FacegraphError
 
 
 def _render_arguments(parser: argparse.ArgumentParser) -> None:
@@ -83,3 +85,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run one `rig` action; FacegraphErrors become the CLI's one-line message."""
     return ACTIONS[args.rig_command][2](args)
+
+
+@hookimpl
+def facegraph_cli_commands():
+    return [Command(add_parser, run)]

@@ -1,4 +1,4 @@
-"""`facegraph devices`: the cameras source.camera can open on this machine.
+"""`facegraph devices` (this plugin's `facegraph_cli_commands` hook): the cameras source.camera can open here.
 
 Linux lists /dev/video* with the names sysfs gives; Windows and macOS have no listing in
 OpenCV, so indices 0..N-1 are opened in turn (`--probe N`, also forced on Linux by it).
@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+
+from facegraph.engine.commands import Command
+from facegraph.engine.hookspecs import hookimpl
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -37,3 +40,8 @@ def run(args: argparse.Namespace) -> int:
     for line in found:
         print(line)
     return 0
+
+
+@hookimpl
+def facegraph_cli_commands():
+    return [Command(add_parser, run)]
