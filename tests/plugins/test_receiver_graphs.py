@@ -2,13 +2,14 @@
 portrait: a Live Link Face datagram decoder and a fake iFacialMocap receiver (both from tests of the sinks,
 written from the published formats) read the tracked face."""
 
-import pytest
 from __future__ import annotations
 
 import math
 import socket
 import threading
 import time
+
+import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.runtime import Runtime

@@ -1,11 +1,11 @@
 """graphs/webcam_vrm_vmc.yaml runs with its camera swapped for the sample portrait: VRM clips and bones arrive."""
 
-import pytest
 from __future__ import annotations
 
 import math
 import socket
 
+import pytest
 from pythonosc.osc_bundle import OscBundle
 
 from facegraph.engine import build_graph
