@@ -25,17 +25,29 @@ class FileLimitError(OSError):
 
 def read_limited(path: str | Path, max_bytes: int, what: str = "file") -> bytes:
     """The bytes of a regular file of at most `max_bytes`; FileNotFoundError and other OSErrors pass through."""
-    info = os.stat(path)
-    if not stat.S_ISREG(info.st_mode):
-        kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file (a device, FIFO or socket)"
-        raise FileLimitError(f"{kind}; expected a {what}")
-    if info.st_size > max_bytes:
-        raise FileLimitError(f"{info.st_size:,} bytes, over the {max_bytes:,}-byte limit for a {what}")
-    with open(path, "rb") as file:
-        data = file.read(max_bytes + 1)
-    if len(data) > max_bytes:
+    # O_NONBLOCK: a FIFO swapped in after a check would block open(); the checks are on this fd
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file (a device, FIFO or socket)"
+            raise FileLimitError(f"{kind}; expected a {what}")
+        if info.st_size > max_bytes:
+            raise FileLimitError(f"{info.st_size:,} bytes, over the {max_bytes:,}-byte limit for a {what}")
+        # read what the file holds (+1 to see growth), never a buffer of the whole limit: read(1 GB)
+        # allocated 1 GB for a 1 KB OBJ (found by tests/fuzz with tracemalloc)
+        chunks, total = [], 0
+        while total <= max_bytes:
+            chunk = os.read(fd, min(max(info.st_size - total, 0) + 1, max_bytes + 1 - total, 1 << 24))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+    finally:
+        os.close(fd)
+    if total > max_bytes:
         raise FileLimitError(f"grew past the {max_bytes:,}-byte limit for a {what} while being read")
-    return data
+    return b"".join(chunks)
 
 
 def read_text_limited(path: str | Path, max_bytes: int, what: str = "file") -> str:

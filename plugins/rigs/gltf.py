@@ -95,8 +95,12 @@ class _Reader:
 
     def item(self, kind: str, index: Any) -> dict:
         items = self.doc.get(kind, [])
+        if not isinstance(items, list):
+            self.fail(f"'{kind}': expected a list, found {type(items).__name__}")
         if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(items):
-            self.fail(f"reference to {kind}[{index}], but the file has {len(items)} {kind}")
+            self.fail(f"reference to {kind}[{index!r:.40}], but the file has {len(items)} {kind}")
+        if not isinstance(items[index], dict):
+            self.fail(f"{kind}[{index}]: expected an object, found {type(items[index]).__name__}")
         return items[index]
 
     def buffer(self, index: int) -> bytes:
@@ -179,7 +183,16 @@ class _Reader:
 
 
 def read_gltf(path: str | Path, mesh: int | str | None = None) -> MorphMesh:
-    """Read one mesh (index, name, or by default the first that has morph targets)."""
+    """Read one mesh (index, name, or by default the first that has morph targets); RigError when malformed."""
+    try:
+        return _read_gltf(path, mesh)
+    except (AttributeError, TypeError, KeyError, IndexError, ValueError, OverflowError) as exc:
+        # a field of the wrong JSON type somewhere the checks above do not look (found by tests/fuzz)
+        raise RigError(f"{path}: malformed glTF (a field of the wrong type or size): {type(exc).__name__}: "
+                       f"{str(exc)[:160]}") from None
+
+
+def _read_gltf(path: str | Path, mesh: int | str | None) -> MorphMesh:
     reader = _Reader(Path(path))
     meshes = reader.doc.get("meshes") or []
     if not meshes:
