@@ -58,3 +58,24 @@ def test_a_binding_source_drops_the_flooding_peer_and_keeps_the_others(tmp_path)
         flood.close(0)
         if rx.thread.is_alive():
             rx.stop()
+
+
+def test_a_connecting_source_gets_a_restarted_sender_again(tmp_path):
+    endpoint = f"tcp://127.0.0.1:{free_port()}"
+    pub = publisher(endpoint, bind=True)
+    rx = Receiver(tmp_path / "rx.jsonl", {"endpoint": endpoint, "stop_on_end": True})
+    try:
+        assert wait_subscribed(pub)
+        pub.send(weights(1))
+        rx.wait_for(lambda: rx.seqs() == [1])
+        pub.close(0)                     # the sender goes away mid-stream ...
+        pub = publisher(endpoint, bind=True)   # ... and comes back on the same port
+        assert wait_subscribed(pub)
+        pub.send(weights(2))
+        pub.send(encode_end("peer"))
+        rx.thread.join(10)
+        assert rx.result.exit_code == 0 and rx.seqs() == [1, 2]   # once each: one connection, not two
+    finally:
+        pub.close(0)
+        if rx.thread.is_alive():
+            rx.stop()
