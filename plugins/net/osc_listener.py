@@ -11,6 +11,29 @@ from pythonosc.osc_server import BlockingOSCUDPServer
 log = logging.getLogger("facegraph")
 
 
+class _PythonOscOnce(logging.Filter):
+    """python-osc logs a root-logger warning for every unknown argument type: a flood a sender controls.
+
+    Each distinct warning passes once; records from elsewhere are untouched.
+    """
+
+    def __init__(self):
+        super().__init__()
+        self.seen: set[str] = set()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if "pythonosc" not in record.pathname:
+            return True
+        message = record.getMessage()
+        if message in self.seen or len(self.seen) > 100:
+            return False
+        self.seen.add(message)
+        return True
+
+
+_ONCE = _PythonOscOnce()
+
+
 class _Guarded:
     """The dispatcher as the server calls it, where no datagram can raise or stall.
 
@@ -45,6 +68,8 @@ class OscListener:
         # A bundle's time tag would make a strict dispatcher sleep until then: one datagram
         # dated 2**63 froze the listener for good. Messages are handled when they arrive.
         dispatcher._strict_timing = False
+        if _ONCE not in logging.getLogger().filters:
+            logging.getLogger().addFilter(_ONCE)
         self.server = BlockingOSCUDPServer((host, port), _Guarded(dispatcher, name))
         self.port = self.server.server_address[1]
         self.thread = threading.Thread(target=self.server.serve_forever, kwargs={"poll_interval": poll_interval},

@@ -111,3 +111,11 @@ def setup_module():
 def teardown_module():
     TRIGGER_LISTENER.close()
     CONTROL.close()
+
+
+def test_python_osc_warnings_a_sender_controls_are_logged_once(caplog):
+    bad_type = osc_string(TRIGGER.encode()) + osc_string(b",Q")   # an argument type python-osc does not know
+    with caplog.at_level("WARNING"):
+        for _ in range(50):
+            serve(TRIGGER_LISTENER.listener, bad_type)
+    assert len([r for r in caplog.records if "pythonosc" in r.pathname]) == 1
