@@ -165,14 +165,13 @@ def test_source_drops_and_counts_bad_messages_and_keeps_going():
         good = Weights(("a",), np.array([0.5], np.float32))
         pub.send(b"not msgpack")
         pub.send(encode_packet(np.zeros((8, 8, 3), np.uint8), 1, 0.0, "s"))  # a Frame on a Weights source
-        pub.send(encode_packet(Weights(("a",) * 300, np.zeros(300, np.float32)), 2, 0.0, "s"))  # > max_bytes
         pub.send(encode_packet(good, 3, 2.0, "s"))
         pub.send(encode_end("s"))
         running.thread.join(10)
         result = running.result
         assert result.exit_code == 0
         assert [(p.seq, p.t, p.value.as_dict()) for p in running.packets] == [(3, 2.0, {"a": 0.5})]
-        assert result.stats.nodes["rx"].errors == 3
+        assert result.stats.nodes["rx"].errors == 2   # over max_bytes: tests/plugins/test_zmq_limits.py
     finally:
         pub.close(0)
 
