@@ -8,7 +8,7 @@ import threading
 import time
 from dataclasses import dataclass
 
-from .edges import BLOCK, LATEST, Edge, Inbox
+from .edges import LATEST, Edge, Inbox, edge_queue
 from .errors import FacegraphError, FatalNodeError, NodeError
 from .graph import Graph, is_sink
 from .node import Node, NodeContext, Source
@@ -19,7 +19,6 @@ from .timers import Timers
 
 log = logging.getLogger("facegraph")
 
-DEFAULT_CAPACITY = {LATEST: 1, BLOCK: 256}  # a port type's `block_capacity` overrides BLOCK
 EXIT_OK, EXIT_FATAL, EXIT_SIGINT, EXIT_SIGTERM = 0, 1, 130, 143
 EXIT_LOST = 3   # an offline graph finished, but a sink counted errors: packets it did not deliver (2 is argparse's)
 ERROR_LOG_INTERVAL = 5.0  # seconds between repeated error lines of one node
@@ -266,17 +265,13 @@ class Runtime:
         self.stop_time: float | None = None
         nodes = {n.id: n for n in graph.spec.nodes}
         self.runners = {nid: _NodeRunner(self, graph.nodes[nid], nodes[nid].on_error) for nid in graph.order}
-        default_policy = LATEST if graph.mode == "live" else BLOCK
         for nid in graph.order:
             node_cls = type(graph.nodes[nid])
             for port, wire in nodes[nid].inputs.items():
                 declared = node_cls.inputs[port]
-                policy = wire.policy or declared.policy or default_policy
-                default = DEFAULT_CAPACITY[policy]
                 upstream = graph.port_types.get((wire.node, wire.output))
-                if policy == BLOCK and upstream is not None and upstream.block_capacity:
-                    default = upstream.block_capacity
-                capacity = wire.capacity or declared.capacity or default
+                policy, capacity = edge_queue(graph.mode, wire.policy, wire.capacity, declared.policy,
+                                              declared.capacity, upstream.block_capacity if upstream else None)
                 edge = self.runners[nid].inbox.add_edge(port, policy, capacity, side=declared.side)
                 self.runners[wire.node].outputs[wire.output].append(edge)
 
