@@ -121,7 +121,8 @@ class Schema:
         self.fields: dict[str, Field] = fields
 
     def __or__(self, other: "Schema") -> "Schema":
-        return Schema(**self.fields, **other.fields)
+        """The fields of both, in order; a field of `other` replaces a same-named one where it stood."""
+        return Schema(**{**self.fields, **other.fields})
 
     def validate(self, raw: Mapping[str, Any] | None) -> SimpleNamespace:
         """Check `raw` against the schema: unknown keys, missing keys, types, ranges."""

@@ -17,11 +17,11 @@ from facegraph.engine import Field, Schema
 from facegraph.engine.errors import ConfigError, NodeError
 from facegraph.engine.ports import EXPRESSION
 
-from .base import FACE_FIELD, Mapper, column_index
+from .base import Mapper, column_index
 from .control import ControlServer
 from .files import MapperFile, MapperFileError
 
-CONTROL_FIELDS = dict(
+CONTROL_SCHEMA = Schema(   # the live-swap fields every file mapper ends with: `Schema(...) | CONTROL_SCHEMA`
     control_port=Field(int, 0, "local OSC port for live mapper swaps (0 = off)", min=0, max=65535),
     control_host=Field(str, "127.0.0.1", "address the control port binds (keep it local)"),
 )
@@ -31,7 +31,6 @@ class FileMapper(Mapper):
     """A mapper whose mapping comes from a file (`path_key` names the config field)."""
 
     path_key = "model"
-    config_schema = Schema(face=FACE_FIELD)
 
     @classmethod
     def load_file(cls, config, path: str) -> MapperFile:

@@ -5,8 +5,7 @@ from __future__ import annotations
 from facegraph.engine import Field, Schema
 from facegraph.engine.hookspecs import hookimpl
 
-from .base import FACE_FIELD
-from .file_mapper import CONTROL_FIELDS, FileMapper
+from .file_mapper import CONTROL_SCHEMA, FileMapper
 from .files import cached, load_linear
 
 
@@ -19,12 +18,11 @@ class LinearMapper(FileMapper):
 
     type_name = "mapper.linear"
     path_key = "path"
-    config_schema = Schema(
-        path=Field(str, doc="the .json or .npz file (relative to the working directory)", file="read"),
-        face=FACE_FIELD,
-        clamp=Field(bool, True, "clamp outputs to [0, 1]"),
-        **CONTROL_FIELDS,
-    )
+    config_schema = (Schema(path=Field(str, doc="the .json or .npz file (relative to the working directory)",
+                                       file="read"))
+                     | FileMapper.config_schema
+                     | Schema(clamp=Field(bool, True, "clamp outputs to [0, 1]"))
+                     | CONTROL_SCHEMA)
 
     @classmethod
     def load_file(cls, config, path):

@@ -5,8 +5,7 @@ from __future__ import annotations
 from facegraph.engine import Field, Schema
 from facegraph.engine.hookspecs import hookimpl
 
-from .base import FACE_FIELD
-from .file_mapper import CONTROL_FIELDS, FileMapper
+from .file_mapper import CONTROL_SCHEMA, FileMapper
 from .files import cached, load_onnx_mapper
 
 
@@ -20,13 +19,12 @@ class MlpMapper(FileMapper):
 
     type_name = "mapper.mlp"
     path_key = "model"
-    config_schema = Schema(
-        model=Field(str, doc="path of the ONNX mapper file (relative to the working directory)", file="read"),
-        face=FACE_FIELD,
-        backend=Field(str, "auto", "numpy (from the initializers), onnxruntime (1 thread), or auto",
-                      choices=("auto", "numpy", "onnxruntime")),
-        **CONTROL_FIELDS,
-    )
+    config_schema = (Schema(model=Field(str, doc="path of the ONNX mapper file (relative to the working directory)",
+                                        file="read"))
+                     | FileMapper.config_schema
+                     | Schema(backend=Field(str, "auto", "numpy (from the initializers), onnxruntime (1 thread), or auto",
+                                            choices=("auto", "numpy", "onnxruntime")))
+                     | CONTROL_SCHEMA)
 
     @classmethod
     def load_file(cls, config, path):

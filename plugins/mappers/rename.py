@@ -12,7 +12,7 @@ from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import EXPRESSION
 from facegraph.plugins.face.blendshapes import NAMES as BLENDSHAPE_NAMES
 
-from .base import FACE_FIELD, Mapper, check_regressor_field, column_index
+from .base import Mapper, check_regressor_field, column_index
 
 # Built-in maps: `arkit` keeps MediaPipe's 51 ARKit names as they are (all but its `_neutral`;
 # ARKit's tongueOut has no MediaPipe score), for a Perfect Sync / ARKit-named avatar.
@@ -61,14 +61,13 @@ class RenameMapper(Mapper):
     """
 
     type_name = "mapper.rename"
-    config_schema = Schema(
+    config_schema = (Schema(
         map=Field(dict, {}, "{coefficient: target name} or {coefficient: {to: name, gain: g}}; with a preset, "
                   "entries added to or replacing the preset's"),
-        preset=Field(str, "", "a built-in map: arkit (the 51 ARKit names unchanged); '' = `map` alone"),
-        face=FACE_FIELD,
-        clamp=Field(bool, True, "clamp outputs to [0, 1]"),
-        regressor=Field(str, "", "accept only this coefficient set (e.g. mediapipe.blendshapes52); '' = any"),
-    )
+        preset=Field(str, "", "a built-in map: arkit (the 51 ARKit names unchanged); '' = `map` alone"))
+        | Mapper.config_schema
+        | Schema(clamp=Field(bool, True, "clamp outputs to [0, 1]"),
+                 regressor=Field(str, "", "accept only this coefficient set (e.g. mediapipe.blendshapes52); '' = any")))
 
     @classmethod
     def check_config(cls, config) -> None:

@@ -29,7 +29,7 @@ from facegraph.engine import Field, Schema
 from facegraph.engine.face_values import FaceExpression
 from facegraph.engine.hookspecs import hookimpl
 
-from .base import FACE_FIELD, Mapper
+from .base import Mapper
 
 VRM0 = ("Blink", "Blink_L", "Blink_R", "A", "I", "U", "E", "O", "Joy", "Angry", "Sorrow", "Fun")
 VRM1 = ("blink", "blinkLeft", "blinkRight", "aa", "ih", "ou", "ee", "oh", "happy", "angry", "sad", "relaxed",
@@ -74,11 +74,9 @@ class VrmMapper(Mapper):
     """
 
     type_name = "mapper.vrm"
-    config_schema = Schema(
-        face=FACE_FIELD,
+    config_schema = Mapper.config_schema | Schema(
         preset=Field(str, "vrm1", "vrm0 (VRM 0.x preset names) or vrm1 (VRM 1.0 expression names)",
-                     choices=tuple(PRESETS)),
-    )
+                     choices=tuple(PRESETS)))
 
     def open(self, ctx):
         super().open(ctx)

@@ -13,8 +13,8 @@ class FoxMapper(LinearMapper):
     """The fox character: maps MediaPipe blendshapes to its mouth, ear and eye shapes."""
 
     type_name = "examplerig.fox"
-    config_schema = Schema(**{**LinearMapper.config_schema.fields,
-                              "path": Field(str, str(MAPPER), "mapping file (default: the one shipped with this package)")})
+    config_schema = LinearMapper.config_schema | Schema(
+        path=Field(str, str(MAPPER), "mapping file (default: the one shipped with this package)"))
 
 
 @hookimpl
