@@ -9,9 +9,13 @@ stage-1 choices train on identical samples:
 - `blendshapes`: the 52 scores (regressor.blendshapes);
 - `geometry`: the 1,434 aligned landmark offsets (regressor.geometry);
 - `geometry+scores`: both (regressor.geometry with scores: true).
+and each stage 1 feeds the mapper kinds of `rig train --mapper`: `mlp` (the paper's network on the
+coefficients), `solve` (the blendshape solve alone, plugins/training/blend_solve.py) and
+`solve+mlp` (the solve feeding the network, the default); rows are named `STAGE1/MAPPER`.
 Sections:
 - `sparse`: `rig train`'s default sampling (augmented camera conditions), held-out MAE, active-weight
   MAE and the all-zeros / per-shape-mean / per-shape-median predictors, per camera condition;
+- `sparse_frontal` (with `--frontal-samples N`): the same on frontal renders only (`--no-augment`);
 - `dense`: the paper's protocol (every shape U(0, 1), rules by repair, frontal renders), trained on
   `--dense-samples` samples, MAE against the per-shape median (the paper: 0.07);
 - `turned_head`: the best sparse mapper on fresh frontal renders and on renders with the head turned
@@ -43,6 +47,9 @@ from facegraph.plugins.training.trainer import (DataOptions, DataSet, TrainOptio
 ROOT = Path(__file__).resolve().parents[1]
 OFFSETS = 1434
 VARIANTS = {"blendshapes": slice(OFFSETS, None), "geometry": slice(0, OFFSETS), "geometry+scores": slice(None)}
+# (stage 1, mapper kind) pairs compared; the first version was blendshapes/mlp, the default is geometry/solve+mlp
+ROWS = (("blendshapes", "mlp"), ("geometry", "mlp"), ("geometry+scores", "mlp"),
+        ("geometry", "solve"), ("geometry", "solve+mlp"), ("geometry+scores", "solve+mlp"))
 
 
 def subset(data: DataSet, columns: slice) -> DataSet:
@@ -64,17 +71,19 @@ def data_options(args, **changes) -> DataOptions:
 
 def compare(rig, data: DataSet, options: TrainOptions) -> tuple[dict, dict]:
     results, models = {}, {}
-    for name, columns in VARIANTS.items():
+    for stage1, kind in ROWS:
         started = time.monotonic()
-        result, held, _ = fit(subset(data, columns), options, rig.names, rig.threshold)
+        fitted, held, _ = fit(subset(data, VARIANTS[stage1]), replace(options, mapper=kind), rig.names,
+                              rig.threshold)
+        name = f"{stage1}/{kind}"
         results[name] = {**summary(held), "train_s": round(time.monotonic() - started, 1),
-                         "epochs": result.epochs_run}
-        models[name] = result.model
+                         "epochs": fitted.mlp.epochs_run if fitted.mlp is not None else None}
+        models[name] = fitted
     return results, models
 
 
-def score(model, data: DataSet, columns: slice, rig) -> dict:
-    pred = np.clip(model.predict(data.features[:, columns]), 0, 1)
+def score(model, data: DataSet, name: str, rig) -> dict:
+    pred = np.clip(model.predict(data.features[:, VARIANTS[name.split("/")[0]]]), 0, 1)
     return summary(error_report(pred, data.weights, rig.names, rig.threshold))
 
 
@@ -87,6 +96,10 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--data", help="reuse a sparse data set saved by an earlier run (--save-data)")
     parser.add_argument("--save-data", help="save the sparse data set here")
+    parser.add_argument("--frontal-samples", type=int, default=0,
+                        help="also a sparse data set of frontal renders only (rig train --no-augment)")
+    parser.add_argument("--frontal-data", help="reuse a frontal data set saved by an earlier run")
+    parser.add_argument("--save-frontal-data", help="save the frontal data set here")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args()
     rig = load_rig(args.rig)
@@ -103,6 +116,16 @@ def main() -> int:
     out["sparse"]["samples"] = {"used": len(sparse.weights), "no_face": sparse.dropped,
                                 "render_stage1_per_s": sparse.seconds.get("samples_per_s")}
 
+    if args.frontal_samples or args.frontal_data:
+        if args.frontal_data:
+            front = DataSet.load(args.frontal_data)
+        else:
+            front = make_dataset(rig, data_options(args, samples=args.frontal_samples, augment=False, seed=5))
+            if args.save_frontal_data:
+                front.save(args.save_frontal_data)
+        out["sparse_frontal"], _ = compare(rig, front, options)
+        out["sparse_frontal"]["samples"] = {"used": len(front.weights), "no_face": front.dropped}
+
     if any(shape.arkit for shape in rig.shapes):   # a shape without an ARKit name gets 0
         _, _, test = split(len(sparse.weights), options.val_fraction, options.test_fraction, options.seed)
         scores = np.hstack([sparse.features[test][:, OFFSETS:], np.zeros((len(test), 1), np.float32)])
@@ -118,16 +141,14 @@ def main() -> int:
                                    "paper": {"mae": 0.07, "trivial": 0.25}}
 
     if args.eval_samples:
-        best = min(("geometry", "geometry+scores"), key=lambda n: out["sparse"][n]["mae_active"])
         fresh = dict(samples=args.eval_samples, seed=1_000_003)
         frontal = make_dataset(rig, data_options(args, **fresh))
         turned = make_dataset(rig, data_options(args, **fresh, view=View(yaw=15)))
         generic = make_dataset(rig, data_options(args, **fresh, neutral="generic"))
-        out["turned_head"] = {"mapper": best, "frontal": score(models[best], frontal, VARIANTS[best], rig),
-                              "yaw_15": score(models[best], turned, VARIANTS[best], rig),
-                              "frontal_generic_neutral": score(models[best], generic, VARIANTS[best], rig),
-                              "blendshapes_frontal": score(models["blendshapes"], frontal, VARIANTS["blendshapes"], rig),
-                              "blendshapes_yaw_15": score(models["blendshapes"], turned, VARIANTS["blendshapes"], rig)}
+        out["turned_head"] = {name: {"frontal": score(models[name], frontal, name, rig),
+                                     "yaw_15": score(models[name], turned, name, rig),
+                                     "frontal_generic_neutral": score(models[name], generic, name, rig)}
+                              for name in ("geometry/solve+mlp", "geometry/solve", "geometry/mlp", "blendshapes/mlp")}
     out["machine"]["load_average_end"] = os.getloadavg()
     json.dump(out, sys.stdout, indent=1)
     print()

@@ -110,6 +110,9 @@ def train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--report", metavar="REPORT.json", help="report file (default: report.json next to --out)")
     parser.add_argument("--save-data", metavar="DATA.npz", help="also save the data set (for ablations, retraining)")
     parser.add_argument("--data", metavar="DATA.npz", help="train on a saved data set instead of rendering")
+    parser.add_argument("--mapper", choices=("solve+mlp", "solve", "mlp"), default="solve+mlp",
+                        help="solve+mlp (default): a blendshape solve on a linear model of stage 1 feeding the "
+                             "paper's MLP; solve: the solve alone; mlp: the paper's MLP on the coefficients")
     parser.add_argument("--hidden", type=int, default=256, help="hidden units (default 256, the paper's)")
     parser.add_argument("--activation", choices=("leaky_relu", "relu"), default="leaky_relu")
     parser.add_argument("--no-clamp", action="store_true", help="no Clamp(0, 1) on the output (ablation)")
@@ -179,7 +182,7 @@ def train(args: argparse.Namespace) -> int:
     _check(args)
     rig = load_rig(args.rig)
     options = TrainOptions(**_common(args), augment=not args.no_augment, out=args.out, report=args.report, data=args.data,
-                           save_data=args.save_data, hidden=args.hidden, activation=args.activation,
+                           save_data=args.save_data, mapper=args.mapper, hidden=args.hidden, activation=args.activation,
                            clamp=not args.no_clamp, clamp_gradient=args.clamp_gradient, epochs=args.epochs,
                            patience=args.patience, learning_rate=args.learning_rate, batch_size=args.batch_size)
     report = train_rig(rig, options)

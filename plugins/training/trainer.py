@@ -22,9 +22,10 @@ import numpy as np
 
 from facegraph.engine.errors import FacegraphError
 
+from .blend_solve import BlendSolve
 from .dataset import build_features
-from .export import save_mlp
-from .mlp import MLPConfig, train
+from .export import save_mapper
+from .mlp import MLPConfig, TrainResult, train
 from .progress import Progress
 from .views_report import condition_report, view_table
 from facegraph.plugins.rigs.view import sample_views
@@ -65,6 +66,9 @@ class DataOptions:
 class TrainOptions(DataOptions):
     augment: bool = True
     out: str = "mapper.onnx"
+    # solve+mlp: the blendshape solve (blend_solve.py) feeding the paper's MLP; solve: the solve
+    # alone; mlp: the paper's MLP on stage 1's coefficients (the first version)
+    mapper: str = "solve+mlp"
     report: str | None = None       # default: report.json next to `out`
     data: str | None = None         # reuse a data set saved with save_data instead of rendering
     save_data: str | None = None
@@ -213,23 +217,53 @@ def split(n: int, val_fraction: float, test_fraction: float, seed: int) -> tuple
     return order[n_test + n_val:], order[n_test:n_test + n_val], order[:n_test]
 
 
+MAPPERS = ("solve+mlp", "solve", "mlp")
+
+
+@dataclass
+class FittedMapper:
+    """What `fit` trained: the blendshape solve, the MLP, or the solve feeding the MLP."""
+
+    solve: BlendSolve | None
+    mlp: TrainResult | None
+    seconds: float
+    val_mae: float
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        z = self.solve.solve(x) if self.solve is not None else x
+        return np.clip(self.mlp.model.predict(z), 0, 1) if self.mlp is not None else z
+
+
 def fit(data: DataSet, options: TrainOptions, names, threshold: float):
-    """Train on the data set's train split; returns (TrainResult, held-out error report, split sizes)."""
+    """Train on the data set's train split; returns (FittedMapper, held-out error report, split sizes)."""
+    if options.mapper not in MAPPERS:
+        raise FacegraphError(f"--mapper: expected one of {', '.join(MAPPERS)}, found {options.mapper!r}")
+    started = time.monotonic()
     tr, va, te = split(len(data.weights), options.val_fraction, options.test_fraction, options.seed)
-    config = MLPConfig(hidden=options.hidden, activation=options.activation, clamp=options.clamp,
-                       clamp_gradient=options.clamp_gradient, learning_rate=options.learning_rate,
-                       epochs=options.epochs, batch_size=options.batch_size, patience=options.patience,
-                       seed=options.seed)
-    progress = Progress("training", options.epochs, options.progress)
-    result = train(data.features[tr], data.weights[tr], data.features[va], data.weights[va], config,
-                   lambda epoch, mse, mae: progress.update(epoch, f"train MSE {mse:.5f}, val MAE {mae:.4f}"))
-    progress.finish(f"{result.epochs_run} epochs, best {result.best_epoch}, val MAE {result.val_mae:.4f}")
-    pred = np.clip(result.model.predict(data.features[te]), 0, 1)
+    solve, result = None, None
+    features = data.features
+    if options.mapper in ("solve", "solve+mlp"):
+        solve = BlendSolve.fit(features[tr], data.weights[tr])
+        features = solve.solve(features)
+    if options.mapper in ("mlp", "solve+mlp"):
+        config = MLPConfig(hidden=options.hidden, activation=options.activation, clamp=options.clamp,
+                           clamp_gradient=options.clamp_gradient, learning_rate=options.learning_rate,
+                           epochs=options.epochs, batch_size=options.batch_size, patience=options.patience,
+                           seed=options.seed)
+        progress = Progress("training", options.epochs, options.progress)
+        result = train(features[tr], data.weights[tr], features[va], data.weights[va], config,
+                       lambda epoch, mse, mae: progress.update(epoch, f"train MSE {mse:.5f}, val MAE {mae:.4f}"))
+        progress.finish(f"{result.epochs_run} epochs, best {result.best_epoch}, val MAE {result.val_mae:.4f}")
+        val_mae = result.val_mae
+    else:
+        val_mae = float(np.mean(np.abs(features[va] - data.weights[va])))
+    fitted = FittedMapper(solve, result, time.monotonic() - started, val_mae)
+    pred = fitted.predict(data.features[te])
     held_out = error_report(pred, data.weights[te], names, threshold, data.weights[tr].mean(0),
                             np.median(data.weights[tr], axis=0))
     if data.views is not None:
         held_out["by_condition"] = condition_report(pred, data.weights[te], data.views[te], threshold)
-    return result, held_out, {"train": len(tr), "validation": len(va), "test": len(te)}
+    return fitted, held_out, {"train": len(tr), "validation": len(va), "test": len(te)}
 
 
 def train_rig(rig, options: TrainOptions) -> dict:
@@ -246,13 +280,16 @@ def train_rig(rig, options: TrainOptions) -> dict:
         data = make_dataset(rig, options)
         if options.save_data:
             data.save(options.save_data)
-    result, held_out, sizes = fit(data, options, rig.names, rig.threshold)
+    fitted, held_out, sizes = fit(data, options, rig.names, rig.threshold)
+    result = fitted.mlp
     t0 = time.monotonic()
     metadata = {"regressor": info.coefficient_set, "stage1": info.name, "rig": rig.name,
-                "renderer": data.meta.get("renderer", options.renderer), "hidden": options.hidden,
-                "activation": options.activation, "clamp": options.clamp, "test_mae": held_out["mae"],
-                "producer": "facegraph rig train"}
-    out = save_mlp(result.model, options.out, info.names, rig.names, metadata)
+                "renderer": data.meta.get("renderer", options.renderer), "mapper": options.mapper,
+                "test_mae": held_out["mae"], "producer": "facegraph rig train"}
+    if result is not None:
+        metadata.update(hidden=options.hidden, activation=options.activation, clamp=options.clamp)
+    out = save_mapper(result.model if result is not None else None, options.out, info.names, rig.names, metadata,
+                      fitted.solve)
     export_s = time.monotonic() - t0
     report = {
         "rig": rig.name, "rig_file": str(rig.path), "mapper": str(out), "regressor": info.name,
@@ -261,13 +298,16 @@ def train_rig(rig, options: TrainOptions) -> dict:
                     "drawn": data.drawn, "rejected_by_rules": data.rejected,
                     "rejection_rate": round(data.rejected / data.drawn, 4) if data.drawn else 0.0,
                     "no_face_dropped": data.dropped, "used": int(len(data.weights)), **sizes},
-        "model": {"hidden": options.hidden, "activation": options.activation, "clamp": options.clamp,
-                  "clamp_gradient": options.clamp_gradient,
-                  "epochs_run": result.epochs_run, "best_epoch": result.best_epoch,
-                  "learning_rate": options.learning_rate, "batch_size": options.batch_size},
-        "validation_mae": round(result.val_mae, 4),
+        "model": {"kind": options.mapper,
+                  **({"solve_steps": int(len(fitted.solve.momentum))} if fitted.solve is not None else {}),
+                  **({"hidden": options.hidden, "activation": options.activation, "clamp": options.clamp,
+                      "clamp_gradient": options.clamp_gradient,
+                      "epochs_run": result.epochs_run, "best_epoch": result.best_epoch,
+                      "learning_rate": options.learning_rate, "batch_size": options.batch_size}
+                     if result is not None else {})},
+        "validation_mae": round(fitted.val_mae, 4),
         "held_out": held_out,
-        "seconds": {**data.seconds, "train": round(result.seconds, 3), "export": round(export_s, 3),
+        "seconds": {**data.seconds, "train": round(fitted.seconds, 3), "export": round(export_s, 3),
                     "total": round(time.monotonic() - started, 3)},
         "data_from": options.data or "rendered in this run",
         # the machine is shared: what else ran shows in the load average (1, 5, 15 min)

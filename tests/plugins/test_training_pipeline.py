@@ -62,7 +62,10 @@ def test_train_writes_a_mapper_that_mapper_mlp_accepts(trained, rig):
     meta = {p.key: p.value for p in onnx.load(str(out)).metadata_props}
     assert meta["rig"] == "facs50" and meta["stage1"] == "regressor.geometry" and meta["renderer"] == "builtin"
     ops = [n.op_type for n in onnx.load(str(out)).graph.node]
-    assert ops == ["Gemm", "LeakyRelu", "Gemm", "Clip"]               # the paper's network
+    # the default mapper: the blendshape solve (Gemm, warm start, 100 projected-gradient steps),
+    # then the paper's network
+    assert ops[:3] == ["Gemm", "MatMul", "Clip"] and ops[-4:] == ["Gemm", "LeakyRelu", "Gemm", "Clip"]
+    assert ops.count("Clip") == 1 + 100 + 1 and meta["mapper"] == "solve+mlp"
     data = DataSet.load(folder / "data.npz")
     assert data.features.shape == (report["samples"]["used"], 1434) and data.weights.shape[1] == 50
     # augmented: a quarter of the samples frontal, the rest with a head turn, framing and light of their own
@@ -71,6 +74,24 @@ def test_train_writes_a_mapper_that_mapper_mlp_accepts(trained, rig):
     conditions = report["held_out"]["by_condition"]
     assert {"frontal", "yaw_over_10", "side_light_over_30"} <= set(conditions)
     assert sum(c["samples"] for c in conditions.values()) >= report["held_out"]["samples"]
+
+
+@pytest.mark.parametrize("kind, ops", [("mlp", ["Gemm", "LeakyRelu", "Gemm", "Clip"]), ("solve", None)])
+def test_train_mapper_kinds_from_the_saved_data(trained, tmp_path, cli, kind, ops):
+    folder, _, report = trained
+    out = tmp_path / f"{kind}.onnx"
+    code, _, err = cli("rig", "train", FACS50, "--data", str(folder / "data.npz"), "--mapper", kind,
+                       "--epochs", "30", "--out", str(out), "--quiet")
+    assert code == 0, err
+    graph_ops = [n.op_type for n in onnx.load(str(out)).graph.node]
+    if ops:
+        assert graph_ops == ops                                       # the paper's network alone
+    else:
+        assert "LeakyRelu" not in graph_ops and graph_ops[-1] == "Clip"
+    written = json.loads((tmp_path / "report.json").read_text())
+    assert written["model"]["kind"] == kind and written["held_out"]["samples"] == report["held_out"]["samples"]
+    mapper = load_onnx_mapper(out)
+    assert mapper.run(np.zeros(1434, np.float32)).shape == (50,)
 
 
 def test_report_counts_rejections_drops_and_times(trained):
@@ -217,7 +238,7 @@ def test_retrain_from_a_saved_data_set(trained, tmp_path, cli):
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["samples"]["used"] == first["samples"]["used"] and report["data_from"].endswith("data.npz")
     assert report["model"] == {**report["model"], "hidden": 100, "activation": "relu", "clamp": False}
-    assert [n.op_type for n in onnx.load(str(out)).graph.node] == ["Gemm", "Relu", "Gemm"]
+    assert [n.op_type for n in onnx.load(str(out)).graph.node][-3:] == ["Gemm", "Relu", "Gemm"]
     assert "wrote" in stdout and "held-out MAE" in stdout
 
 
