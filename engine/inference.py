@@ -125,7 +125,7 @@ class OpenVinoModel:
             settings["INFERENCE_NUM_THREADS"] = threads
         cache = _openvino_cache_dir()
         if cache is not None:
-            settings["CACHE_DIR"] = str(cache)   # compiled blobs: the next start compiles 2-3x faster
+            settings["CACHE_DIR"] = str(cache)   # compiled blobs: the next start skips most of the compile
         try:
             with _ov_lock:
                 compiled = core.compile_model(model, "CPU", settings)

@@ -67,10 +67,10 @@ def member(model: str, name: str) -> bytes:
     return files[name]
 
 
-# The faster runtime per member on a CPU, measured (benchmarks/tracking.py, README "Face
-# benchmarks"): OpenVINO runs the 478-point landmark model 20-30 % faster than LiteRT's
-# XNNPACK; for the small detector and blendshape models neither wins, so they stay on LiteRT,
-# MediaPipe's own runtime.
+# The faster runtime per member on a CPU, measured by benchmarks/tracking.py (figures: "Face
+# benchmarks" in docs/benchmarks.md): OpenVINO runs the 478-point landmark model faster than
+# LiteRT's XNNPACK; for the small detector and blendshape models neither wins, so they stay on
+# LiteRT, MediaPipe's own runtime.
 PREFERRED_BACKEND = {LANDMARKS: "openvino"}
 BACKENDS = ("auto", "litert", "openvino")
 

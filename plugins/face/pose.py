@@ -45,7 +45,7 @@ class PoseSolver:
     def __init__(self, face: CanonicalFace, vertical_fov_deg: float = 63.0, near: float = 1.0):
         self.count = len(face.vertices)           # 468: iris points are not part of the fit
         # only the weighted landmarks (33) move the fit: solving on them alone gives the same
-        # result as MediaPipe's solve over all 468 points with zero weights, about 5x faster
+        # result as MediaPipe's solve over all 468 points with zero weights, in a fraction of the time
         self.used = np.flatnonzero(face.weights > 0)
         self.canonical = face.vertices[self.used].T.copy()   # (3, 33)
         self.weights = face.weights[self.used]

@@ -152,8 +152,8 @@ def train(x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, y_val: np
     """Fit with Adam on minibatches; keep the weights of the best validation MAE (early stopping).
 
     `progress(epoch, train_mse, val_mae)` is called once per epoch when given. BLAS runs on one
-    thread: a minibatch's products are too small to split, and two BLAS threads on a busy 2-core
-    machine made each epoch 30x slower (3 s instead of 0.1 s, measured).
+    thread: a minibatch's products are too small to split, and two BLAS threads on a busy machine
+    made each epoch many times slower (docs/benchmarks.md, stage 2 and training).
     """
     from threadpoolctl import threadpool_limits
 
