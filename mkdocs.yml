@@ -16,6 +16,7 @@ nav:
   - Sample rigs: rigs.md
   - Renderer: renderer.md
   - Training: training.md
+  - Batch and Ray: batch.md
   - Models: models.md
   - Security: security.md
   - Python API: api.md

@@ -10,7 +10,10 @@ benchmarks/frames.py) and tracks one face with blendshapes. Ours: graphs/video_t
 the time, as a user sees it. Ray: a one-node cluster of 2 CPUs started first (`ray start
 --head`, not timed: a cluster outlives a batch), then `--engine ray --address`. MediaPipe:
 its FaceLandmarker in VIDEO mode over the same clips, decoding with OpenCV (its creation
-not timed). "per core" runs are pinned to CPU 0. The best of --repeats runs of each is kept.
+not timed). "per core" runs are pinned to CPU 0, and CPU seconds (ours: the CLI and its pool;
+MediaPipe: its process) give frames per CPU second, which other load on a shared machine does
+not inflate. The best of --repeats runs of each is kept, with every run's seconds (the first
+is cold: fresh processes, on Ray fresh workers; later Ray runs reuse the cluster's workers).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import signal
 import socket
 import subprocess
@@ -40,6 +44,7 @@ KINDS = ("pan", "turn", "zoom", "mixed")
 
 def make_clips(folder: Path, count: int, frames: int) -> list[Path]:
     clips = []
+    folder.mkdir(parents=True, exist_ok=True)
     for k in range(count):
         path = folder / f"clip{k:02d}.avi"
         writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (640, 480))
@@ -56,16 +61,23 @@ def batch(clips: list[Path], out: Path, *extra: str, cpus: int | None = None) ->
     command = [str(exe), "batch", str(GRAPH), "--inputs", str(clips[0].parent / "*.avi"), "--out", str(out),
                "--set", "mesh.threads=1", "--set", "take.timecode=zero", "--quiet", *extra]
     pin = (lambda: os.sched_setaffinity(0, set(range(cpus)))) if cpus else None
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     done = subprocess.run(command, capture_output=True, text=True, cwd=REPO, preexec_fn=pin)
     seconds = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)   # the CLI and its pool (Ray's workers are not ours)
+    cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
     if done.returncode != 0:
         sys.exit(f"benchmarks: {' '.join(command)} failed:\n{done.stderr[-2000:]}")
     report = json.loads((out / "batch-report.json").read_text())
-    return {"seconds": round(seconds, 3), "frames": report["frames"], "frames_per_s": round(report["frames"] / seconds, 1)}
+    result = {"seconds": round(seconds, 3), "frames": report["frames"], "frames_per_s": round(report["frames"] / seconds, 1)}
+    if "--engine" not in extra:
+        result |= {"cpu_seconds": round(cpu, 3), "frames_per_cpu_s": round(report["frames"] / cpu, 1)}
+    return result
 
 
 def best(runs: list[dict]) -> dict:
+    """The fastest run, with every run's seconds; the first is cold (fresh processes; on Ray fresh workers)."""
     return {**min(runs, key=lambda r: r["seconds"]), "runs_seconds": [r["seconds"] for r in runs]}
 
 
@@ -79,16 +91,40 @@ def start_ray(temp: Path, cpus: int) -> tuple[subprocess.Popen, str]:
                              "--disable-usage-stats", f"--temp-dir={temp}"], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True,
                             env=dict(os.environ, RAY_USAGE_STATS_ENABLED="0"))
+    address = f"127.0.0.1:{port}"
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline:
         try:
             socket.create_connection(("127.0.0.1", port), timeout=1).close()
-            time.sleep(3)   # the raylet registers after the GCS port opens
-            return head, f"127.0.0.1:{port}"
+            break
         except OSError:
             time.sleep(0.3)
+    # the raylet registers its CPUs after the GCS port opens: wait for them through a driver
+    code = ("import ray, sys, time, logging; ray.init(address=sys.argv[1], logging_level=logging.ERROR)\n"
+            "while ray.cluster_resources().get('CPU', 0) < int(sys.argv[2]): time.sleep(0.2)")
+    try:
+        subprocess.run([sys.executable, "-c", code, address, str(cpus)], check=True, timeout=90, capture_output=True)
+    except (subprocess.SubprocessError, OSError):
+        stop_ray(head)
+        sys.exit("benchmarks: the Ray head did not start")
+    return head, address
+
+
+def stop_ray(head: subprocess.Popen, address: str = "") -> None:
+    """SIGINT stops `ray start --block` and what it started; its session's group is killed if it does not."""
     os.killpg(head.pid, signal.SIGINT)
-    sys.exit("benchmarks: the Ray head did not start")
+    try:
+        head.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        pass
+    try:
+        os.killpg(head.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    head.wait()
+    record = Path(tempfile.gettempdir()) / "ray" / "ray_current_cluster"   # `--address auto` must not find it
+    if address and record.is_file() and record.read_text().strip().endswith(":" + address.rsplit(":", 1)[1]):
+        record.unlink()
 
 
 def mediapipe(clips: list[Path], cpus: int | None) -> dict:
@@ -121,12 +157,13 @@ def main() -> None:
                 runs["ray_2_workers"].append(batch(clips, tmp / f"r2-{r}", "--engine", "ray", "--address", address,
                                                    "--workers", "2"))
         finally:
-            os.killpg(head.pid, signal.SIGINT)
-            head.wait(timeout=60)
+            stop_ray(head, address)
         results = {name: best(r) for name, r in runs.items()}
         results["mediapipe_video_per_core"] = mediapipe(clips, 1)
         results["mediapipe_video_all_cores"] = mediapipe(clips, None)
     local, ray = results["local_2_workers"]["seconds"], results["ray_2_workers"]["seconds"]
+    local_cold = results["local_2_workers"]["runs_seconds"][0]
+    ray_cold = results["ray_2_workers"]["runs_seconds"][0]
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=REPO).stdout.strip()
     print(json.dumps({
         "clips": args.clips, "frames_per_clip": args.frames, "size": "640x480", "repeats": args.repeats,
@@ -135,6 +172,9 @@ def main() -> None:
         "load_average_end": [round(v, 2) for v in os.getloadavg()],
         "results": results,
         "ray_overhead_vs_local_2_workers_percent": round(100 * (ray - local) / local, 1),
+        "ray_overhead_first_runs_percent": round(100 * (ray_cold - local_cold) / local_cold, 1),
+        "mediapipe_frames_per_cpu_s": round(results["mediapipe_video_per_core"]["frames"]
+                                            / results["mediapipe_video_per_core"]["cpu_seconds"], 1),
     }, indent=1))
 
 

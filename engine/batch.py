@@ -13,6 +13,7 @@ seconds, status, error, outputs) is JSON, written the same way.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import shutil
 import sys
@@ -62,19 +63,9 @@ def _write_json(path: Path, data: dict) -> None:
     os.replace(partial, path)
 
 
-def run_batch(plan: Plan, engine: str = "local", workers: int | None = None, address: str | None = None,
-              report: str | Path | None = None, progress: bool = True, stream=None) -> dict:
-    """Run every job of the plan; returns the report (also written to `report`, default --out/batch-report.json)."""
-    stream = stream or sys.stderr
-    report_path = Path(report) if report else plan.out / "batch-report.json"
-    earlier = _previous_rows(report_path)
-    rows = [{**earlier.get(job.input, {}), "input": job.input, "status": "skipped", "error": None,
-             "outputs": sorted(job.outputs.values())} for job in plan.skipped]
-    for row in rows:
-        row.setdefault("frames", 0)
-        row.setdefault("seconds", 0.0)
-    started = time.monotonic()
-    shown = Progress("inputs", len(plan.jobs), enabled=progress and bool(plan.jobs), stream=stream, every=5.0)
+def _run_jobs(plan: Plan, engine: str, workers: int | None, address: str | None, rows: list, shown: Progress,
+              started: float, stream) -> int:
+    """Run the plan's jobs on the engine, appending a row per input; returns the frames done."""
     frames = 0
     if plan.jobs:
         if engine == "ray":
@@ -92,6 +83,32 @@ def run_batch(plan: Plan, engine: str = "local", workers: int | None = None, add
                 print(f"facegraph: {job.input}: {row['error']}", file=stream)
             elapsed = time.monotonic() - started
             shown.update(done, f"{frames} frames, {frames / elapsed if elapsed > 0 else 0:.1f} frames/s")
+    return frames
+
+
+def run_batch(plan: Plan, engine: str = "local", workers: int | None = None, address: str | None = None,
+              report: str | Path | None = None, progress: bool = True, stream=None) -> dict:
+    """Run every job of the plan; returns the report (also written to `report`, default --out/batch-report.json)."""
+    stream = stream or sys.stderr
+    report_path = Path(report) if report else plan.out / "batch-report.json"
+    earlier = _previous_rows(report_path)
+    rows = [{**earlier.get(job.input, {}), "input": job.input, "status": "skipped", "error": None,
+             "outputs": sorted(job.outputs.values())} for job in plan.skipped]
+    for row in rows:
+        row.setdefault("frames", 0)
+        row.setdefault("seconds", 0.0)
+    started = time.monotonic()
+    shown = Progress("inputs", len(plan.jobs), enabled=progress and bool(plan.jobs), stream=stream, every=5.0)
+    # a graph's own INFO lines ("read 180 frames", "wrote 180 rows") times a thousand inputs drown the
+    # progress line; warnings and errors still show (the pool's and Ray's workers log warnings only)
+    logger = logging.getLogger("facegraph")
+    level = logger.level
+    if not logger.isEnabledFor(logging.DEBUG):
+        logger.setLevel(logging.WARNING)
+    try:
+        frames = _run_jobs(plan, engine, workers, address, rows, shown, started, stream)
+    finally:
+        logger.setLevel(level)
     shutil.rmtree(plan.out / WORK_DIR, ignore_errors=True)
     seconds = time.monotonic() - started
     order = {job.input: i for i, job in enumerate(plan.skipped + plan.jobs)}

@@ -41,10 +41,8 @@ def run(args: argparse.Namespace) -> int:
     if args.address and args.engine != "ray":
         raise FacegraphError("--address: only with --engine ray")
     if args.engine == "ray":
-        from .ray_support import check_address, import_ray
-        import_ray()   # a missing extra, an address where nothing answers: one line before any work
-        if args.address and args.address != "auto":
-            check_address(args.address)
+        from .ray_support import precheck
+        precheck(args.address)   # a missing extra, an address where nothing answers: one line before any work
     plan = make_plan(args.graph, args.inputs, args.out, args.overrides)
     report = run_batch(plan, args.engine, args.workers, args.address, args.report, progress=not args.quiet,
                        stream=sys.stderr)

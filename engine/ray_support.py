@@ -54,6 +54,39 @@ def check_address(address: str, timeout: float = 3.0) -> None:
         raise FacegraphError(f"--address {address}: no Ray cluster answers there ({reason})") from None
 
 
+def resolve_auto() -> str:
+    """The address `--address auto` means: the cluster `ray start` last ran on this machine (or $RAY_ADDRESS).
+
+    Checked here because Ray would retry a stale one (its head stopped, the record left) for ever.
+    """
+    try:
+        from ray._private.services import canonicalize_bootstrap_address
+        found = canonicalize_bootstrap_address("auto")
+    except ConnectionError:
+        found = None
+    except Exception:   # Ray's internals moved: let ray.init look for itself
+        return "auto"
+    if not found:
+        raise FacegraphError("--address auto: no Ray cluster runs on this machine; start one with "
+                             "`ray start --head`, or leave out --address for a cluster of this run only")
+    try:
+        check_address(found)
+    except FacegraphError as exc:
+        reason = str(exc).split(": ", 2)[-1]
+        raise FacegraphError(f"--address auto: {found} ($RAY_ADDRESS, or the cluster `ray start` last ran here) "
+                             f"is gone: {reason}") from None
+    return found
+
+
+def precheck(address: str | None) -> None:
+    """Everything that can be checked before any work: Ray installed, and a cluster at `address`."""
+    import_ray()
+    if address == "auto":
+        resolve_auto()
+    elif address:
+        check_address(address)
+
+
 def connect(address: str | None, num_cpus: int | None = None):
     """Join the cluster at `address` ("auto" = the one `ray start` runs here) or, with None, start a local one.
 
@@ -61,7 +94,9 @@ def connect(address: str | None, num_cpus: int | None = None):
     INFO logs stay quiet; worker output is not echoed (failures come back as results).
     """
     ray = import_ray()
-    if address and address != "auto":
+    if address == "auto":
+        address = resolve_auto()
+    elif address:
         check_address(address)
     options = dict(logging_level=logging.ERROR, log_to_driver=False, ignore_reinit_error=True)
     if not address:
@@ -69,7 +104,7 @@ def connect(address: str | None, num_cpus: int | None = None):
     # our own worker processes must not start one each: they are Ray's, with the driver's environment
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     try:
-        ray.init(address=address or None, **options)
+        ray.init(address=address or "local", **options)   # "local": a new cluster, never a stale one
     except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         where = f"--address {address}" if address else "starting a local Ray cluster"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import socket
@@ -96,10 +97,19 @@ def cluster():
             try:
                 process.wait(timeout=30)
             except subprocess.TimeoutExpired:
+                pass
+            try:   # whatever of the group is left (a SIGINT caught mid start-up): the group is ours alone
                 os.killpg(process.pid, signal.SIGKILL)
-                process.wait()
+            except ProcessLookupError:
+                pass
+            process.wait()
         log.close()
         shutil.rmtree(temp, ignore_errors=True)
+        # `ray start` records its head for `--address auto`; a record of our stopped cluster would send
+        # a later `auto` to a dead address
+        record = Path(tempfile.gettempdir()) / "ray" / "ray_current_cluster"
+        if record.is_file() and record.read_text().strip().endswith(f":{port}"):
+            record.unlink()
 
 
 @pytest.fixture(scope="module")
@@ -181,7 +191,7 @@ def test_rig_train_on_ray_builds_the_local_data_set(cluster, tmp_path):
         assert json.loads(str(b["meta"]))["engine"] == "ray"
 
 
-def test_an_address_where_no_cluster_answers_is_one_line(tmp_path, cli, takes):
+def test_an_address_where_no_cluster_answers_is_one_line(tmp_path, cli, takes, monkeypatch):
     _require_ray()
     clips, _ = takes
     port = _free_port()   # nothing listens there
@@ -190,6 +200,12 @@ def test_an_address_where_no_cluster_answers_is_one_line(tmp_path, cli, takes):
     assert (code, out, err) == (1, "", f"facegraph: --address 127.0.0.1:{port}: no Ray cluster answers there "
                                        "(Connection refused)\n")
     assert not (tmp_path / "o").exists()
+    monkeypatch.setenv("RAY_ADDRESS", f"127.0.0.1:{port}")   # what `auto` finds first
+    code, _, err = cli("batch", GRAPH, "--inputs", clips[0], "--out", tmp_path / "o", "--engine", "ray",
+                       "--address", "auto")
+    assert code == 1    # Ray names this machine by its own IP, not 127.0.0.1
+    assert re.fullmatch(rf"facegraph: --address auto: [0-9.]+:{port} \(\$RAY_ADDRESS, or the cluster `ray start` "
+                        r"last ran here\) is gone: no Ray cluster answers there \(Connection refused\)\n", err), err
     code, _, err = cli("rig", "train", REPO / "graphs" / "rigs" / "facs50" / "rig.yaml", "--out", tmp_path / "m.onnx",
                        "--engine", "ray", "--address", f"127.0.0.1:{port}")
     assert (code, err) == (1, f"facegraph: --address 127.0.0.1:{port}: no Ray cluster answers there "

@@ -151,10 +151,8 @@ def _check(args: argparse.Namespace) -> None:
     if args.engine == "ray":
         if args.renderer != "builtin":
             raise FacegraphError(f"--engine ray: runs --renderer builtin only, not {args.renderer}")
-        from facegraph.engine.ray_support import check_address, import_ray
-        import_ray()   # a missing extra, an address where nothing answers: one line before any work
-        if args.address and args.address != "auto":
-            check_address(args.address)
+        from facegraph.engine.ray_support import precheck
+        precheck(args.address)   # a missing extra, an address where nothing answers: one line before any work
 
 
 def _common(args: argparse.Namespace) -> dict:
