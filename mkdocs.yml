@@ -12,6 +12,7 @@ nav:
   - Stage 1: stage1.md
   - Filters: filters.md
   - I/O: io.md
+  - Live preview: preview.md
   - Rigs and mappers: rigs-and-mappers.md
   - Sample rigs: rigs.md
   - Renderer: renderer.md

@@ -22,6 +22,7 @@ log = logging.getLogger("facegraph")
 BUILTIN_COMMANDS: tuple[str, ...] = (
     "facegraph.engine.cli_batch",
     "facegraph.engine.cli_keys",
+    "facegraph.engine.cli_preview",
     "facegraph.engine.cli_models",
     "facegraph.plugins.rigs.cli",
     "facegraph.plugins.sources.cli",

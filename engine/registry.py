@@ -50,6 +50,7 @@ BUILTIN_PLUGINS: tuple[str, ...] = (
     "facegraph.plugins.mappers.linear",
     "facegraph.plugins.mappers.mlp",
     "facegraph.plugins.mappers.vrm",
+    "facegraph.plugins.preview.node",
 )
 
 ENTRY_POINT_GROUP = "facegraph"

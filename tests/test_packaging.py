@@ -24,3 +24,15 @@ def test_builtin_plugin_modules_exist():
     for name in BUILTIN_PLUGINS:
         module = importlib.import_module(name)
         assert hasattr(module, "facegraph_node_types") or hasattr(module, "facegraph_regressors"), name
+
+
+def test_the_preview_static_files_are_package_data():
+    """Every file of the preview page and the vendored three.js is matched by a package-data glob
+    (a wheel built from pyproject.toml ships them; checked once with `pip wheel .`)."""
+    config = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
+    package = REPO / "plugins" / "preview"
+    covered = {p for pattern in config["package-data"]["facegraph.plugins.preview"] for p in package.glob(pattern)
+               if p.is_file()}
+    files = {p for p in (package / "static").rglob("*") if p.is_file()}
+    assert files and files == covered, sorted(str(p.relative_to(package)) for p in files - covered)
+    assert (package / "static" / "three" / "LICENSE").read_text().startswith("The MIT License")

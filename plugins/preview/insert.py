@@ -1,0 +1,119 @@
+"""`facegraph preview GRAPH`: add a sink.preview node to a graph, wired to what the graph has.
+
+The frame comes from the first source that makes one, landmarks and expression from the last
+node making each, the weights from the last Weights output that feeds a sink (else the last
+one). A mapper.mlp/linear node gets a control port (a free one, if it had none) and the page a
+menu of its file, the mapper files of sibling rig folders and any `--mapper` given; a
+filter.calibrate, or a regressor.geometry with a `calibration` name, gets a trigger port for
+the neutral button. The rig is `--rig`, else the rig.yaml next to the mapper's file.
+"""
+
+from __future__ import annotations
+
+import logging
+import socket
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from facegraph.engine.graph import Graph, is_sink
+from facegraph.engine.node import Source
+from facegraph.engine.spec import GraphSpec, InputSpec, NodeSpec
+
+log = logging.getLogger("facegraph")
+
+PREVIEW_ID = "preview"
+MAPPER_TYPES = {"mapper.mlp": "model", "mapper.linear": "path"}
+TRIGGERS = {"filter.calibrate": "/facegraph/calibrate", "regressor.geometry": "/facegraph/neutral"}
+PORT_TYPES = {"frame": "Frame", "landmarks": "Landmarks", "expression": "Expression", "weights": "Weights"}
+
+
+@dataclass
+class PreviewOptions:
+    host: str = "127.0.0.1"
+    port: int = 0
+    remote: bool = False
+    rig: str | None = None
+    mappers: list[str] = field(default_factory=list)
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port free right now (the OS picks it; a race with another program is possible but rare)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind((host, 0))
+        return sock.getsockname()[1]
+
+
+def _outputs(graph: Graph, type_name: str) -> list[tuple[str, str]]:
+    """(node, port) of every output of that type, in the graph's topological order."""
+    found = []
+    for node_id in graph.order:
+        for port in type(graph.nodes[node_id]).outputs:
+            if graph.port_types.get((node_id, port)) is not None and graph.port_types[(node_id, port)].name == type_name:
+                found.append((node_id, port))
+    return found
+
+
+def _wires(graph: Graph) -> dict[str, tuple[str, str]]:
+    wires = {}
+    frames = [o for o in _outputs(graph, "Frame") if isinstance(graph.nodes[o[0]], Source)]
+    if frames:
+        wires["frame"] = frames[0]
+    for port in ("landmarks", "expression"):
+        found = _outputs(graph, PORT_TYPES[port])
+        if found:
+            wires[port] = found[-1]
+    weights = _outputs(graph, "Weights")
+    fed = {(w.node, w.output) for n in graph.spec.nodes if is_sink(graph.nodes[n.id]) for w in n.inputs.values()}
+    feeding = [o for o in weights if o in fed]
+    if feeding or weights:
+        wires["weights"] = (feeding or weights)[-1]
+    return wires
+
+
+def _sibling_mappers(path: Path) -> list[str]:
+    """The same-named mapper files of the rig folders next to this one (graphs/rigs/*/mapper.onnx)."""
+    return sorted(str(p) for p in path.parent.parent.glob(f"*/{path.name}") if p != path)
+
+
+def insert_preview(spec: GraphSpec, graph: Graph, options: PreviewOptions) -> NodeSpec:
+    """Add the preview node (and control ports) to `spec`, built from the validated `graph`."""
+    if spec.node(PREVIEW_ID) is not None:
+        raise ValueError(f"the graph already has a node '{PREVIEW_ID}'")
+    config: dict = {"host": options.host, "port": options.port, "remote": options.remote}
+    mappers = list(options.mappers)
+    rig = options.rig
+    for node in spec.nodes:
+        key = MAPPER_TYPES.get(node.type)
+        if key is None or "mapper_port" in config:
+            continue
+        current = Path(str(node.config.get(key, "")))
+        if not node.config.get("control_port"):
+            node.config["control_port"] = free_udp_port()
+        config.update(mapper_node=node.id, mapper_port=node.config["control_port"],
+                      mapper_host=node.config.get("control_host", "127.0.0.1"))
+        mappers = [str(current), *[m for m in _sibling_mappers(current) if m not in mappers], *mappers]
+        if rig is None and (current.parent / "rig.yaml").is_file():
+            rig = str(current.parent / "rig.yaml")
+    if "mapper_port" in config:
+        config["mappers"] = list(dict.fromkeys(mappers))
+    for node in spec.nodes:
+        address = TRIGGERS.get(node.type)
+        if address is None:
+            continue
+        if node.type == "regressor.geometry" and not node.config.get("calibration"):
+            log.info("preview: --set %s.calibration=NAME for a capture-neutral button", node.id)
+            continue
+        if node.config.get("osc_port") is None:
+            node.config["osc_port"] = free_udp_port()
+        config.update(neutral_port=node.config["osc_port"], neutral_host=node.config.get("osc_host", "127.0.0.1"),
+                      neutral_address=node.config.get("osc_address", address))
+        break
+    if rig:
+        config["rig"] = rig
+    wires = _wires(graph)
+    if not wires:
+        raise ValueError("nothing to preview: no node makes a Frame, Landmarks, Expression or Weights")
+    preview = NodeSpec(PREVIEW_ID, "sink.preview", config,
+                       {port: InputSpec(port, node, out) for port, (node, out) in wires.items()})
+    spec.nodes.append(preview)
+    return preview

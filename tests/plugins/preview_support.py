@@ -1,0 +1,128 @@
+"""Shared by the preview tests: a live source the test steers, a graph running in a thread, Chromium."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import threading
+import time
+from typing import ClassVar
+
+import numpy as np
+import pytest
+
+from facegraph.engine import Field, Output, Schema, Source
+from facegraph.engine.face_values import Expression, FaceExpression
+from facegraph.engine.graph import build_graph
+from facegraph.engine.ports import EXPRESSION, FRAME, WEIGHTS
+from facegraph.engine.runtime import Runtime
+from facegraph.engine.values import Weights
+
+CHROMIUM = os.environ.get("FACEGRAPH_CHROMIUM", "/usr/bin/chromium")
+# Playwright drives the system Chromium (no `playwright install`); SwiftShader gives WebGL without a GPU
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                 "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
+
+
+class Steered(Source):
+    """Emits the weights (and an Expression of them) in `Steered.state[bucket]` with a frame whose
+    colour changes every packet, `fps` a second, after `Steered.gates[bucket]` is set (when there is one)."""
+
+    type_name = "testing.steered"
+    outputs = {"frame": Output(FRAME), "weights": Output(WEIGHTS), "expression": Output(EXPRESSION)}
+    config_schema = Schema(bucket=Field(str, "default"), fps=Field(float, 30.0, min=0),
+                           count=Field(int, 0, min=0), width=Field(int, 160), height=Field(int, 120),
+                           noise=Field(bool, False, "random pixels (large JPEGs) instead of one colour"))
+    state: ClassVar[dict[str, dict[str, float]]] = {}
+    gates: ClassVar[dict[str, threading.Event]] = {}
+    regressor: ClassVar[str] = "test.set"
+
+    def produce(self):
+        cfg = self.config
+        gate = self.gates.get(cfg.bucket)
+        while gate is not None and not gate.wait(0.05):
+            if self.ctx.stop_requested():
+                return
+        period = 1.0 / cfg.fps if cfg.fps else 0.0
+        image = np.zeros((cfg.height, cfg.width, 3), np.uint8)
+        if cfg.noise:
+            image = np.random.default_rng(0).integers(0, 256, image.shape, np.uint8)
+        n = 0
+        while not cfg.count or n < cfg.count:
+            if period and n and not self.ctx.sleep(period):
+                return
+            values = dict(self.state.get(cfg.bucket, {"x": 0.0}))
+            frame = image.copy()
+            if not cfg.noise:
+                frame[:] = ((n * 40) % 256, 128, 255 - (n * 40) % 256)
+            weights = Weights.from_dict(values)
+            expression = Expression((FaceExpression(tuple(values), list(values.values())),), self.regressor)
+            yield {"frame": self.packet(frame, n), "weights": self.packet(weights, n),
+                   "expression": self.packet(expression, n)}
+            n += 1
+
+
+class Running:
+    """A graph (dict spec) running in a thread; `node(id)` is its instance, `url` the preview's page."""
+
+    def __init__(self, spec: dict, preview: str = "pv"):
+        self.graph = build_graph(spec, extra_types=[Steered])
+        self.runtime = Runtime(self.graph)
+        self.result = None
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+        node = self.graph.nodes[preview]
+        wait_for(lambda: hasattr(node, "url") or not self.thread.is_alive(), "the preview never opened")
+        assert self.thread.is_alive(), f"the graph stopped: {self.result and self.result.message}"
+        self.url = node.url
+        self.preview = node
+
+    def _run(self):
+        self.result = self.runtime.run()
+
+    def stop(self):
+        self.runtime.request_stop()
+        self.thread.join(15)
+        assert not self.thread.is_alive()
+        return self.result
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def wait_for(condition, message: str, timeout: float = 30.0) -> None:
+    """A generous safety timeout, not a measurement."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, message
+        time.sleep(0.02)
+
+
+def free_port(kind=socket.SOCK_DGRAM) -> int:
+    with socket.socket(socket.AF_INET, kind) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def browser_or_skip():
+    """Playwright's Chromium (the system package); skipped when absent unless FACEGRAPH_REQUIRE_BROWSER=1 (CI)."""
+    required = os.environ.get("FACEGRAPH_REQUIRE_BROWSER") == "1"
+    problem = None
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        problem = "the playwright package is not installed (pip install -e '.[test]')"
+    if problem is None and not (os.path.exists(CHROMIUM) or shutil.which("chromium")):
+        problem = f"no Chromium at {CHROMIUM} (apt-get install chromium; README set-up)"
+    if problem:
+        if required:
+            pytest.fail(f"FACEGRAPH_REQUIRE_BROWSER=1 but {problem}")
+        pytest.skip(problem)
+    playwright = sync_playwright().start()
+    executable = CHROMIUM if os.path.exists(CHROMIUM) else shutil.which("chromium")
+    return playwright, playwright.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
