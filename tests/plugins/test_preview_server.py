@@ -262,3 +262,35 @@ def test_nothing_is_encoded_for_tabs_whose_queues_are_full():
     finally:
         server.viewers.clear()
         server.close()
+
+
+def test_facegraph_preview_serves_the_page_of_a_graph_until_ctrl_c(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    graph = tmp_path / "sine.yaml"
+    graph.write_text("version: 1\nmode: live\nnodes:\n"
+                     "  - {id: src, type: source.sine, config: {names: [jawOpen], fps: 30}}\n"
+                     "  - {id: out, type: sink.null, inputs: {in: src.weights}}\n")
+    exe = Path(sys.executable).with_name("facegraph")
+    proc = subprocess.Popen([str(exe), "preview", str(graph)], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        url = None
+        while url is None and time.monotonic() < deadline:
+            line = proc.stderr.readline()
+            assert line, "facegraph preview ended without printing the URL"
+            if "preview at http://127.0.0.1:" in line:
+                url = line.rsplit(" ", 1)[1].strip()
+        port = int(url.rsplit(":", 1)[1].strip("/"))
+        assert get(port)[0] == 200
+        with connect(f"ws://127.0.0.1:{port}/ws", origin=f"http://127.0.0.1:{port}", open_timeout=10) as ws:
+            assert json.loads(ws.recv(timeout=10))["inputs"] == ["weights"]   # wired to src.weights
+            assert messages_until(ws, "state")["names"] == ["jawOpen"]
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 130
+    finally:
+        if proc.poll() is None:
+            proc.kill()
