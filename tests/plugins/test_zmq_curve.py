@@ -142,6 +142,8 @@ def test_wrong_key_configs_are_one_line_errors(store):
     assert "config 'curve_clients[1]': no key 'ghost'" in graph_error(
         {"curve_key": "rx", "bind": True, "curve_clients": ["tx", "ghost"]})
     assert "config 'curve_server': needs curve_key" in graph_error({"curve_server": "tx"})
+    assert "config 'conflate': not available on a binding CURVE source" in graph_error(
+        {"curve_key": "rx", "bind": True, "curve_clients": ["tx"], "conflate": True})
     keys.add_public("peer", keys.public_key("tx").decode())
     assert "it is a peer's public key" in graph_error({"curve_key": "peer", "curve_server": "tx"})
     os.chmod(store / "rx.key_secret", 0o644)
