@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import signal
 
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, settings, strategies as st
 
 # derandomize: the same examples on every run and machine (CI never sees a new flaky input)
 FUZZ = settings(max_examples=150, deadline=None, derandomize=True, database=None,
@@ -44,3 +44,22 @@ def bounded_memory(limit_bytes: int):
     finally:
         tracemalloc.stop()
     assert peak < limit_bytes, f"peak allocation {peak:,} bytes, over {limit_bytes:,}"
+
+
+edits = st.lists(st.tuples(st.sampled_from(["delete", "insert", "duplicate", "replace"]), st.floats(0, 1),
+                           st.integers(1, 40), st.text(alphabet=":-[]{}#&*!|>'\"\n\t ,.0123456789abcxyz", max_size=12)),
+                 min_size=1, max_size=4)
+
+
+def mutate(text: str, steps) -> str:
+    for kind, where, length, insert in steps:
+        at = int(where * len(text))
+        if kind == "delete":
+            text = text[:at] + text[at + length:]
+        elif kind == "insert":
+            text = text[:at] + insert + text[at:]
+        elif kind == "duplicate":
+            text = text[:at] + text[at:at + length] + text[at:]
+        else:
+            text = text[:at] + insert + text[at + length:]
+    return text

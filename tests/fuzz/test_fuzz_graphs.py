@@ -10,7 +10,7 @@ from facegraph.engine.errors import FacegraphError
 from facegraph.engine.graph import build_graph, load_graph
 from facegraph.engine.registry import load_registry
 
-from .support import FUZZ, bounded_memory, no_hang
+from .support import FUZZ, bounded_memory, edits, mutate, no_hang
 
 REPO = Path(__file__).resolve().parents[2]
 GRAPHS = sorted((REPO / "graphs").glob("*.yaml"))
@@ -50,25 +50,6 @@ def builds_or_refuses(build) -> None:
 @given(graphs)
 def test_generated_graphs(doc):
     builds_or_refuses(lambda: build_graph(doc, REGISTRY))
-
-
-edits = st.lists(st.tuples(st.sampled_from(["delete", "insert", "duplicate", "replace"]), st.floats(0, 1),
-                           st.integers(1, 40), st.text(alphabet=":-[]{}#&*!|>'\"\n\t ,.0123456789abcxyz", max_size=12)),
-                 min_size=1, max_size=4)
-
-
-def mutate(text: str, steps) -> str:
-    for kind, where, length, insert in steps:
-        at = int(where * len(text))
-        if kind == "delete":
-            text = text[:at] + text[at + length:]
-        elif kind == "insert":
-            text = text[:at] + insert + text[at:]
-        elif kind == "duplicate":
-            text = text[:at] + text[at:at + length] + text[at:]
-        else:
-            text = text[:at] + insert + text[at + length:]
-    return text
 
 
 @FUZZ

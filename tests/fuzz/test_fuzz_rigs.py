@@ -13,8 +13,7 @@ from facegraph.plugins.rigs.gltf import read_gltf
 from facegraph.plugins.rigs.obj import read_obj
 from facegraph.plugins.rigs.rig import load_rig
 
-from .support import FUZZ, bounded_memory, no_hang
-from .test_fuzz_graphs import edits, mutate
+from .support import FUZZ, bounded_memory, edits, mutate, no_hang
 
 FACS50 = Path(__file__).resolve().parents[2] / "graphs" / "rigs" / "facs50"
 GLTF = json.loads((FACS50 / "facs50.gltf").read_text())

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import onnx
+from onnx import TensorProto, helper
 
 REPO = Path(__file__).resolve().parents[2]
 PORTRAIT = REPO / "graphs" / "media" / "astronaut.jpg"
@@ -70,3 +72,21 @@ def write_clip(path: Path, frames: list[np.ndarray], fps: float = 30.0) -> Path:
 def inter_ocular(points: np.ndarray) -> float:
     """Distance between the iris centres (landmarks 468 and 473), in the points' units."""
     return float(np.linalg.norm(points[468, :2] - points[473, :2]))
+
+
+def stand_in(path, size, outputs, weight=None, bias=None, seed=0):
+    """x [N, 3, size, size] -> mean over pixels -> Gemm -> [N, outputs]."""
+    rng = np.random.default_rng(seed)
+    w = rng.normal(size=(3, outputs)).astype(np.float32) if weight is None else weight
+    b = rng.normal(size=outputs).astype(np.float32) if bias is None else np.asarray(bias, np.float32)
+    graph = helper.make_graph(
+        [helper.make_node("GlobalAveragePool", ["x"], ["p"]), helper.make_node("Flatten", ["p"], ["f"]),
+         helper.make_node("Gemm", ["f", "w", "b"], ["y"])],
+        "stand_in", [helper.make_tensor_value_info("x", TensorProto.FLOAT, ["N", 3, size, size])],
+        [helper.make_tensor_value_info("y", TensorProto.FLOAT, ["N", outputs])],
+        [helper.make_tensor("w", TensorProto.FLOAT, w.shape, w.ravel()),
+         helper.make_tensor("b", TensorProto.FLOAT, b.shape, b.ravel())])
+    m = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    m.ir_version = 8
+    onnx.save(m, str(path))
+    return str(path)

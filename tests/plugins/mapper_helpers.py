@@ -52,3 +52,7 @@ def expression(values, names=COEFFS, regressor=REGRESSOR, track_ids=(0,)) -> Exp
     values = np.atleast_2d(np.asarray(values, np.float32))
     faces = tuple(FaceExpression(names, v, track_id=t) for v, t in zip(values, track_ids))
     return Expression(faces, regressor, (640, 480))
+
+
+# the preset names as the VRM specifications spell them (typed here, not imported)
+SPEC_VRM0 = ["Blink", "Blink_L", "Blink_R", "A", "I", "U", "E", "O", "Joy", "Angry", "Sorrow", "Fun"]

@@ -11,20 +11,9 @@ import numpy as np
 
 from facegraph.engine.testing import run_node
 from facegraph.engine.values import Weights
+from tests.fakes.livelink_csv import LLF_HEADER, read_like_epic
+from tests.support import ARKIT
 
-from .test_osc import ARKIT
-
-# Typed from a Live Link Face export header (see /work/notes/protocols.md section 2), not from the module.
-LLF_HEADER = (
-    "Timecode,BlendShapeCount,EyeBlinkLeft,EyeLookDownLeft,EyeLookInLeft,EyeLookOutLeft,EyeLookUpLeft,"
-    "EyeSquintLeft,EyeWideLeft,EyeBlinkRight,EyeLookDownRight,EyeLookInRight,EyeLookOutRight,EyeLookUpRight,"
-    "EyeSquintRight,EyeWideRight,JawForward,JawRight,JawLeft,JawOpen,MouthClose,MouthFunnel,MouthPucker,"
-    "MouthRight,MouthLeft,MouthSmileLeft,MouthSmileRight,MouthFrownLeft,MouthFrownRight,MouthDimpleLeft,"
-    "MouthDimpleRight,MouthStretchLeft,MouthStretchRight,MouthRollLower,MouthRollUpper,MouthShrugLower,"
-    "MouthShrugUpper,MouthPressLeft,MouthPressRight,MouthLowerDownLeft,MouthLowerDownRight,MouthUpperUpLeft,"
-    "MouthUpperUpRight,BrowDownLeft,BrowDownRight,BrowInnerUp,BrowOuterUpLeft,BrowOuterUpRight,CheekPuff,"
-    "CheekSquintLeft,CheekSquintRight,NoseSneerLeft,NoseSneerRight,TongueOut,HeadYaw,HeadPitch,HeadRoll,"
-    "LeftEyeYaw,LeftEyePitch,LeftEyeRoll,RightEyeYaw,RightEyePitch,RightEyeRoll")
 
 
 def weights(names, values):
@@ -78,21 +67,6 @@ def test_refuses_to_overwrite_unless_asked(tmp_path, write_graph, cli):
     assert path.read_text() == "precious\n"
     code, _, _ = cli("run", graph, "--set", "take.overwrite=true")
     assert code == 0 and path.read_text().startswith("frame,time,a,b,c\n")
-
-
-def read_like_epic(path):
-    """Epic's LiveLinkFaceImporter rules: Timecode and BlendShapeCount first, equal field counts
-    (empty fields dropped), hh:mm:ss:frame.sub with fps 60 if any frame > 30 else 30."""
-    lines = path.read_text().splitlines()
-    header = [f for f in lines[0].split(",") if f]
-    assert header[0] == "Timecode" and header[1].lower() == "blendshapecount"
-    rows = [[f for f in line.split(",") if f] for line in lines[1:]]
-    assert all(len(r) == len(header) for r in rows)
-    stamps = [tuple(float(x) for x in r[0].split(":")) for r in rows]
-    assert all(len(s) == 4 for s in stamps)
-    fps = 60 if any(s[3] > 30 for s in stamps) else 30
-    seconds = [h * 3600 + m * 60 + s + f / fps for h, m, s, f in stamps]
-    return header, rows, seconds
 
 
 def test_livelinkface_layout_maps_arkit_names_by_name(tmp_path):

@@ -12,9 +12,7 @@ import math
 
 import cv2
 import numpy as np
-import onnx
 import pytest
-from onnx import TensorProto, helper
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import FacegraphError
@@ -22,29 +20,12 @@ from facegraph.plugins.face import deep3d, tddfa
 from facegraph.plugins.face.pipeline import FaceLandmarker
 from facegraph.engine.testing import run_graph, source, stamped
 from tests.plugins.face_support import model_ready, on_canvas, portrait
+from tests.plugins.face_support import stand_in
 
 
 @pytest.fixture(scope="module", autouse=True)
 def model():
     return model_ready()
-
-
-def stand_in(path, size, outputs, weight=None, bias=None, seed=0):
-    """x [N, 3, size, size] -> mean over pixels -> Gemm -> [N, outputs]."""
-    rng = np.random.default_rng(seed)
-    w = rng.normal(size=(3, outputs)).astype(np.float32) if weight is None else weight
-    b = rng.normal(size=outputs).astype(np.float32) if bias is None else np.asarray(bias, np.float32)
-    graph = helper.make_graph(
-        [helper.make_node("GlobalAveragePool", ["x"], ["p"]), helper.make_node("Flatten", ["p"], ["f"]),
-         helper.make_node("Gemm", ["f", "w", "b"], ["y"])],
-        "stand_in", [helper.make_tensor_value_info("x", TensorProto.FLOAT, ["N", 3, size, size])],
-        [helper.make_tensor_value_info("y", TensorProto.FLOAT, ["N", outputs])],
-        [helper.make_tensor("w", TensorProto.FLOAT, w.shape, w.ravel()),
-         helper.make_tensor("b", TensorProto.FLOAT, b.shape, b.ravel())])
-    m = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
-    m.ir_version = 8
-    onnx.save(m, str(path))
-    return str(path)
 
 
 def landmarks_of(frame):

@@ -21,7 +21,7 @@ from facegraph.engine.regressor import FaceInput
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
 from tests.plugins.face_support import portrait
-from tests.plugins.test_training_pipeline import FACS50
+from tests.support import FACS50
 
 
 def rotation(yaw: float, pitch: float, roll: float) -> np.ndarray:

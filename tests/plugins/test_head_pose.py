@@ -26,7 +26,8 @@ from facegraph.plugins.mappers.vrm import VrmMapper
 from tests.fakes.maya_server import FakeMayaServer
 
 from .filter_support import pose
-from .test_osc import ARKIT, OscReceiver, datagrams
+from tests.fakes.osc_receiver import OscReceiver, datagrams
+from tests.support import ARKIT, rotate
 
 
 def w(pose_=None, gaze=None, face=True, names=("jawOpen",), values=(0.5,)):
@@ -35,13 +36,6 @@ def w(pose_=None, gaze=None, face=True, names=("jawOpen",), values=(0.5,)):
 
 def nan_pose() -> Pose:
     return Pose(np.full((3, 3), np.nan), np.zeros(3), math.nan, 0.0, 0.0)
-
-
-def rotate(q, v):
-    """v rotated by the unit quaternion q = (x, y, z, w): v + 2w(u x v) + 2u x (u x v)."""
-    u, s = np.array(q[:3], np.float64), float(q[3])
-    v = np.asarray(v, np.float64)
-    return v + 2 * s * np.cross(u, v) + 2 * np.cross(u, np.cross(u, v))
 
 
 @pytest.fixture

@@ -22,10 +22,9 @@ from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.rigs.view import View
 from tests.plugins.face_support import model_ready
+from tests.fakes.osc_receiver import datagrams
+from tests.support import FACS50, rotate
 
-from .test_head_pose import rotate
-from .test_osc import datagrams
-from .test_rig_tracker import FACS50
 
 
 @pytest.fixture(scope="module")

@@ -6,10 +6,10 @@ from pathlib import Path
 
 from facegraph.engine import load_graph
 from tests.fakes.maya_server import FakeMayaServer
+from tests.fakes.livelink_csv import LLF_HEADER, read_like_epic
+from tests.fakes.osc_receiver import OscReceiver
+from tests.support import ARKIT, free_port
 
-from .test_csv_take import LLF_HEADER, read_like_epic
-from .test_osc import ARKIT, OscReceiver
-from .test_zmq import free_port
 
 GRAPHS = Path(__file__).resolve().parents[2] / "graphs"
 

@@ -11,9 +11,8 @@ from facegraph.engine.face_values import Expression, FaceExpression
 from facegraph.engine.testing import TESTING_TYPES, run_graph, run_node
 from facegraph.plugins.face.blendshapes import NAMES
 from facegraph.plugins.mappers.vrm import VRM0, VRM1, VrmMapper
+from tests.plugins.mapper_helpers import SPEC_VRM0
 
-# the preset names as the VRM specifications spell them (typed here, not imported)
-SPEC_VRM0 = ["Blink", "Blink_L", "Blink_R", "A", "I", "U", "E", "O", "Joy", "Angry", "Sorrow", "Fun"]
 SPEC_VRM1 = ["blink", "blinkLeft", "blinkRight", "aa", "ih", "ou", "ee", "oh", "happy", "angry", "sad", "relaxed",
              "surprised"]
 

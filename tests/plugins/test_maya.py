@@ -13,8 +13,8 @@ from facegraph.engine.testing import TESTING_TYPES, Pause
 from facegraph.engine.values import Weights
 from facegraph.plugins.net.maya_port import pack_commands
 from tests.fakes.maya_server import FakeMayaServer
+from tests.support import ARKIT
 
-from .test_osc import ARKIT
 
 
 def w(values, names=("jawOpen", "smile")):

@@ -1,29 +1,17 @@
 """sink.osc: exact VMC / ARKit addresses and values at a real python-osc server on loopback."""
 
 import socket
-import threading
 
 import numpy as np
 import pytest
-from pythonosc.dispatcher import Dispatcher
 from pythonosc.osc_bundle import OscBundle
 from pythonosc.osc_message import OscMessage
-from pythonosc.osc_server import ThreadingOSCUDPServer
 
 from facegraph.engine.errors import GraphError
 from facegraph.engine.testing import run_node
 from facegraph.engine.values import Weights
-
-ARKIT = ["eyeBlinkLeft", "eyeLookDownLeft", "eyeLookInLeft", "eyeLookOutLeft", "eyeLookUpLeft", "eyeSquintLeft",
-         "eyeWideLeft", "eyeBlinkRight", "eyeLookDownRight", "eyeLookInRight", "eyeLookOutRight", "eyeLookUpRight",
-         "eyeSquintRight", "eyeWideRight", "jawForward", "jawLeft", "jawRight", "jawOpen", "mouthClose",
-         "mouthFunnel", "mouthPucker", "mouthLeft", "mouthRight", "mouthSmileLeft", "mouthSmileRight",
-         "mouthFrownLeft", "mouthFrownRight", "mouthDimpleLeft", "mouthDimpleRight", "mouthStretchLeft",
-         "mouthStretchRight", "mouthRollLower", "mouthRollUpper", "mouthShrugLower", "mouthShrugUpper",
-         "mouthPressLeft", "mouthPressRight", "mouthLowerDownLeft", "mouthLowerDownRight", "mouthUpperUpLeft",
-         "mouthUpperUpRight", "browDownLeft", "browDownRight", "browInnerUp", "browOuterUpLeft",
-         "browOuterUpRight", "cheekPuff", "cheekSquintLeft", "cheekSquintRight", "noseSneerLeft",
-         "noseSneerRight", "tongueOut"]
+from tests.fakes.osc_receiver import OscReceiver, datagrams
+from tests.support import ARKIT
 
 
 def frames(n=3, names=ARKIT):
@@ -32,33 +20,6 @@ def frames(n=3, names=ARKIT):
 
 
 SHAPES_ONLY = {"status": False}  # the exact-message tests below look at the shapes alone
-
-
-class OscReceiver:
-    """A python-osc UDP server recording (address, args) in arrival order."""
-
-    def __init__(self):
-        self.received = []
-        self.done = threading.Condition()
-        dispatcher = Dispatcher()
-        dispatcher.set_default_handler(self._handle)
-        self.server = ThreadingOSCUDPServer(("127.0.0.1", 0), dispatcher)
-        self.port = self.server.server_address[1]
-        threading.Thread(target=self.server.serve_forever, daemon=True).start()
-
-    def _handle(self, address, *args):
-        with self.done:
-            self.received.append((address, args))
-            self.done.notify_all()
-
-    def wait(self, count, timeout=10):
-        with self.done:
-            assert self.done.wait_for(lambda: len(self.received) >= count, timeout), self.received[-3:]
-        return self.received
-
-    def close(self):
-        self.server.shutdown()
-        self.server.server_close()
 
 
 @pytest.fixture
@@ -75,16 +36,6 @@ def raw_udp():
     sock.settimeout(5)
     yield sock
     sock.close()
-
-
-def datagrams(sock):
-    out = []
-    sock.settimeout(0.5)
-    try:
-        while True:
-            out.append(sock.recv(65536))
-    except socket.timeout:
-        return out
 
 
 def test_vmc_52_shapes_exact_addresses_and_values(receiver):

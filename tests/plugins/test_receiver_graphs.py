@@ -15,9 +15,10 @@ from facegraph.engine import build_graph
 from facegraph.engine.runtime import Runtime
 from facegraph.engine.spec import apply_overrides, load_spec
 from tests.plugins.face_support import PORTRAIT, REPO
+from tests.fakes.ifacialmocap_receiver import FakeReceiver
+from tests.fakes.livelink_decoder import decode
+from tests.support import free_port
 
-from .test_ifacialmocap import FakeReceiver, free_port
-from .test_livelink import decode
 
 
 def portrait_spec(name: str, repeat: int, fps: float = 30):

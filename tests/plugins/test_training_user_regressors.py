@@ -20,8 +20,8 @@ from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.training.stage1 import Stage1, resolve
 from tests.plugins.face_support import model_ready
-from tests.plugins.test_face_regressors import stand_in
-from tests.plugins.test_training_pipeline import FACS50
+from tests.plugins.face_support import stand_in
+from tests.support import FACS50
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -4,8 +4,8 @@ import pytest
 
 from tests.conftest import run_facegraph
 from tests.plugins.face_support import REPO, on_canvas, portrait, write_clip
+from tests.fakes.livelink_csv import LLF_HEADER, read_like_epic
 
-from .test_csv_take import LLF_HEADER, read_like_epic
 
 
 @pytest.mark.requires_model

@@ -11,8 +11,8 @@ from pythonosc.osc_bundle import OscBundle
 from facegraph.engine import build_graph
 from facegraph.engine.spec import apply_overrides, load_spec
 from tests.plugins.face_support import PORTRAIT, REPO
+from tests.plugins.mapper_helpers import SPEC_VRM0
 
-from .test_mapper_vrm import SPEC_VRM0
 
 
 @pytest.mark.requires_model

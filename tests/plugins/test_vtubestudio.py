@@ -20,8 +20,8 @@ from facegraph.engine.values import Weights
 from facegraph.plugins.filters.pose import vector_to_rotation
 from facegraph.plugins.sinks.vtubestudio import PARAMETERS, REST, ScoreReader, parameters
 from tests.fakes.vtubestudio_server import FakeVTubeStudio
+from tests.support import ARKIT
 
-from .test_osc import ARKIT
 
 
 def pose(yaw=0.0, pitch=0.0, roll=0.0, t=(0.0, 0.0, -50.0)):

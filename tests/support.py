@@ -1,0 +1,37 @@
+"""Constants and small helpers several test modules share (fixtures live in conftest.py; test modules import nothing from each other)."""
+
+from __future__ import annotations
+
+import socket
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+FACS50 = REPO / "graphs" / "rigs" / "facs50" / "rig.yaml"
+
+
+def free_port(kind: int = socket.SOCK_DGRAM) -> int:
+    """A port nothing listens on right now (127.0.0.1; UDP unless `kind` says otherwise)."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+ARKIT = ["eyeBlinkLeft", "eyeLookDownLeft", "eyeLookInLeft", "eyeLookOutLeft", "eyeLookUpLeft", "eyeSquintLeft",
+         "eyeWideLeft", "eyeBlinkRight", "eyeLookDownRight", "eyeLookInRight", "eyeLookOutRight", "eyeLookUpRight",
+         "eyeSquintRight", "eyeWideRight", "jawForward", "jawLeft", "jawRight", "jawOpen", "mouthClose",
+         "mouthFunnel", "mouthPucker", "mouthLeft", "mouthRight", "mouthSmileLeft", "mouthSmileRight",
+         "mouthFrownLeft", "mouthFrownRight", "mouthDimpleLeft", "mouthDimpleRight", "mouthStretchLeft",
+         "mouthStretchRight", "mouthRollLower", "mouthRollUpper", "mouthShrugLower", "mouthShrugUpper",
+         "mouthPressLeft", "mouthPressRight", "mouthLowerDownLeft", "mouthLowerDownRight", "mouthUpperUpLeft",
+         "mouthUpperUpRight", "browDownLeft", "browDownRight", "browInnerUp", "browOuterUpLeft",
+         "browOuterUpRight", "cheekPuff", "cheekSquintLeft", "cheekSquintRight", "noseSneerLeft",
+         "noseSneerRight", "tongueOut"]
+
+
+def rotate(q, v):
+    """v rotated by the unit quaternion q = (x, y, z, w): v + 2w(u x v) + 2u x (u x v)."""
+    u, s = np.array(q[:3], np.float64), float(q[3])
+    v = np.asarray(v, np.float64)
+    return v + 2 * s * np.cross(u, v) + 2 * np.cross(u, np.cross(u, v))
