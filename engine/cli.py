@@ -22,8 +22,8 @@ log = logging.getLogger("facegraph")
 BUILTIN_COMMANDS: tuple[str, ...] = (
     "facegraph.engine.cli_batch",
     "facegraph.engine.cli_keys",
-    "facegraph.engine.cli_preview",
     "facegraph.engine.cli_models",
+    "facegraph.plugins.preview.cli",
     "facegraph.plugins.rigs.cli",
     "facegraph.plugins.sources.cli",
 )

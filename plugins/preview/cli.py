@@ -1,15 +1,18 @@
-"""`facegraph preview GRAPH`: run a graph with a live browser preview added (sink.preview)."""
+"""`facegraph preview GRAPH`: run a graph with a live browser preview added (sink.preview).
+
+The command comes from this plugin's `facegraph_cli_commands` hook (engine/commands.py).
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from .commands import Command
-from .errors import FacegraphError, GraphError
-from .graph import build_graph
-from .hookspecs import hookimpl
-from .spec import apply_overrides, load_spec
+from facegraph.engine.commands import Command
+from facegraph.engine.errors import FacegraphError, GraphError
+from facegraph.engine.graph import build_graph
+from facegraph.engine.hookspecs import hookimpl
+from facegraph.engine.spec import apply_overrides, load_spec
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -31,8 +34,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Validate the graph, add the preview node, run until the graph ends or Ctrl-C."""
-    from facegraph.plugins.preview.guard import is_loopback
-    from facegraph.plugins.preview.insert import PreviewOptions, insert_preview
+    from .guard import is_loopback
+    from .insert import PreviewOptions, insert_preview
 
     if not is_loopback(args.host) and not args.remote:
         raise FacegraphError(f"--host {args.host}: not a loopback address; add --remote to serve other machines "
