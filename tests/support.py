@@ -3,12 +3,22 @@
 from __future__ import annotations
 
 import socket
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 FACS50 = REPO / "graphs" / "rigs" / "facs50" / "rig.yaml"
+
+
+def make_plugin_dist(root: Path, dist_name: str, module: str, body: str, entry_name: str) -> None:
+    """A real installed distribution (dist-info + module) that importlib.metadata discovers under `root`."""
+    (root / f"{module}.py").write_text(textwrap.dedent(body))
+    info = root / f"{dist_name}-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist_name}\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(f"[facegraph]\n{entry_name} = {module}\n")
 
 
 def free_port(kind: int = socket.SOCK_DGRAM) -> int:

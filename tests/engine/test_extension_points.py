@@ -3,7 +3,6 @@
 import ast
 import importlib
 import subprocess
-import textwrap
 
 import pytest
 
@@ -11,6 +10,7 @@ from facegraph.engine import models
 from facegraph.engine.ports import port_type_named
 from facegraph.engine.registry import BUILTIN_PLUGINS, PluginError, load_registry
 from tests.conftest import REPO, run_facegraph
+from tests.support import make_plugin_dist
 
 COMMAND_PLUGIN = """\
 from facegraph.engine.commands import Command
@@ -45,15 +45,6 @@ def facegraph_models():
 """
 
 
-def make_dist(root, dist, module, body, entry):
-    """An installed distribution (dist-info + module) that importlib.metadata discovers on sys.path."""
-    (root / f"{module}.py").write_text(textwrap.dedent(body))
-    info = root / f"{dist}-1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 1.0\n")
-    (info / "entry_points.txt").write_text(f"[facegraph]\n{entry} = {module}\n")
-
-
 @pytest.fixture
 def site(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -74,7 +65,7 @@ def test_a_misspelt_hook_is_one_line_naming_the_plugin_and_the_hook(site):
 def test_a_misspelt_hook_in_an_installed_plugin_stops_the_cli_with_one_line(tmp_path):
     (tmp_path / "typo2.py").write_text(
         "from facegraph.engine.hookspecs import hookimpl\n@hookimpl\ndef facegraph_cli_command():\n    return []\n")
-    make_dist(tmp_path, "typo_pkg", "typo2", (tmp_path / "typo2.py").read_text(), "typo")
+    make_plugin_dist(tmp_path, "typo_pkg", "typo2", (tmp_path / "typo2.py").read_text(), "typo")
     done = run_facegraph("nodes", env={"PYTHONPATH": str(tmp_path)})
     assert done.returncode == 1 and "Traceback" not in done.stderr
     assert done.stderr.strip() == ("facegraph: plugin 'typo (typo_pkg)': 'facegraph_cli_command' is not a facegraph "
@@ -84,7 +75,7 @@ def test_a_misspelt_hook_in_an_installed_plugin_stops_the_cli_with_one_line(tmp_
 
 
 def test_a_plugin_adds_a_cli_command_and_a_clash_names_both_plugins(tmp_path):
-    make_dist(tmp_path, "hello_pkg", "fg_hello", COMMAND_PLUGIN.format(name="hello"), "hello")
+    make_plugin_dist(tmp_path, "hello_pkg", "fg_hello", COMMAND_PLUGIN.format(name="hello"), "hello")
     env = {"PYTHONPATH": str(tmp_path)}
     done = run_facegraph("hello", "world", env=env)
     assert (done.returncode, done.stdout) == (0, "hello world\n"), done.stderr
@@ -92,7 +83,7 @@ def test_a_plugin_adds_a_cli_command_and_a_clash_names_both_plugins(tmp_path):
 
     clash = tmp_path / "clash"
     clash.mkdir()
-    make_dist(clash, "clash_pkg", "fg_clash", COMMAND_PLUGIN.format(name="rig"), "clash")
+    make_plugin_dist(clash, "clash_pkg", "fg_clash", COMMAND_PLUGIN.format(name="rig"), "clash")
     done = run_facegraph("nodes", env={"PYTHONPATH": str(clash)})
     assert done.returncode == 1
     assert done.stderr.strip() == ("facegraph: command 'rig' is defined twice: by plugin "
@@ -100,7 +91,7 @@ def test_a_plugin_adds_a_cli_command_and_a_clash_names_both_plugins(tmp_path):
 
 
 def test_port_types_and_model_entries_come_from_hooks(site):
-    make_dist(site, "mesh_pkg", "fg_mesh", TYPES_PLUGIN.format(port="TestMesh"), "mesh")
+    make_plugin_dist(site, "mesh_pkg", "fg_mesh", TYPES_PLUGIN.format(port="TestMesh"), "mesh")
     registry = load_registry()
     assert str(port_type_named("TestMesh")) == "TestMesh"
     assert registry.models["tiny-mesh"].package == "tinypkg==1.0"
@@ -109,15 +100,15 @@ def test_port_types_and_model_entries_come_from_hooks(site):
 
 
 def test_a_port_type_clash_is_named(site):
-    make_dist(site, "clash_types", "fg_clash_types", TYPES_PLUGIN.format(port="Weights"), "weights_again")
+    make_plugin_dist(site, "clash_types", "fg_clash_types", TYPES_PLUGIN.format(port="Weights"), "weights_again")
     with pytest.raises(PluginError, match="plugin 'weights_again \\(clash_types\\)': port type 'Weights' is "
                                           "already defined differently"):
         load_registry()
 
 
 def test_facegraph_plugins_loads_only_the_named_entry_points(site, monkeypatch):
-    make_dist(site, "mesh_pkg", "fg_mesh", TYPES_PLUGIN.format(port="TestMesh"), "mesh")
-    make_dist(site, "clash_types", "fg_clash_types", TYPES_PLUGIN.format(port="Weights"), "weights_again")
+    make_plugin_dist(site, "mesh_pkg", "fg_mesh", TYPES_PLUGIN.format(port="TestMesh"), "mesh")
+    make_plugin_dist(site, "clash_types", "fg_clash_types", TYPES_PLUGIN.format(port="Weights"), "weights_again")
     monkeypatch.setenv("FACEGRAPH_PLUGINS", "mesh")
     assert "tiny-mesh" in load_registry().models                      # the clashing one was not loaded
     monkeypatch.setenv("FACEGRAPH_PLUGINS", "nothing_by_that_name")

@@ -1,21 +1,10 @@
 """Plugin registration: built-ins and entry points through one hook, duplicates and failures named."""
 
-import textwrap
-
 import pytest
 
 from facegraph.engine.registry import BUILTIN_PLUGINS, PluginError, load_registry
 from tests.conftest import run_facegraph
-
-
-def make_plugin_dist(root, dist_name, module, body, entry_name):
-    """A real installed distribution (dist-info + module) that importlib.metadata discovers."""
-    (root / f"{module}.py").write_text(textwrap.dedent(body))
-    info = root / f"{dist_name}-1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist_name}\nVersion: 1.0\n")
-    (info / "entry_points.txt").write_text(f"[facegraph]\n{entry_name} = {module}\n")
-
+from tests.support import make_plugin_dist
 
 GOOD_PLUGIN = """\
 from facegraph.engine import Input, Node, Output
