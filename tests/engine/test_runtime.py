@@ -9,7 +9,7 @@ import pytest
 from facegraph.engine import Field, Input, Node, Output, Schema, build_graph
 from facegraph.engine.packet import Packet
 from facegraph.engine.ports import SameAs
-from facegraph.engine.testing import TESTING_TYPES, Pause, run_graph
+from facegraph.engine.testing import TESTING_TYPES, Pause, run_graph, source
 
 
 class Fails(Node):
@@ -131,7 +131,7 @@ def test_per_input_policy_override_in_yaml():
 
 
 def test_end_of_stream_drains_everything_in_flight():
-    spec = chain(3, {"id": "src", "type": "testing.list", "config": {"items": list(range(50))}},
+    spec = chain(3, source("src", list(range(50))),
                  sink_config={"ms": 1})
     for node in spec["nodes"][1:-1]:
         node["config"] = {"ms": 1}
@@ -142,7 +142,7 @@ def test_end_of_stream_drains_everything_in_flight():
 
 def test_error_isolation_counts_and_continues(caplog):
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": list(range(10))}},
+        source("src", list(range(10))),
         {"id": "f", "type": "test.fails", "config": {"bad": [3, 4, 7]}, "inputs": {"in": "src.out"}},
         {"id": "sink", "type": "testing.collect", "inputs": {"in": "f.out"}}]}
     result = run_graph(spec, extra_types=EXTRA)
@@ -156,7 +156,7 @@ def test_error_isolation_counts_and_continues(caplog):
 
 def test_on_error_stop_is_fatal_with_one_line():
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": list(range(10))}},
+        source("src", list(range(10))),
         {"id": "f", "type": "test.fails", "config": {"bad": [3]}, "inputs": {"in": "src.out"}, "on_error": "stop"},
         {"id": "sink", "type": "testing.collect", "inputs": {"in": "f.out"}}]}
     result = run_graph(spec, extra_types=EXTRA)
@@ -168,7 +168,7 @@ def test_on_error_stop_is_fatal_with_one_line():
 def test_multi_input_join_by_seq():
     # b misses seq 2 (filtered upstream): a's seq 2 cannot be joined and is counted, not mismatched
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [0, 1, 2, 3, 4, 5]}},
+        source("src", [0, 1, 2, 3, 4, 5]),
         {"id": "evens", "type": "test.evens", "inputs": {"in": "src.out"}},
         {"id": "add", "type": "test.add", "inputs": {"a": "src.out", "b": "evens.out"}},
         {"id": "sink", "type": "testing.collect", "inputs": {"in": "add.out"}}]}
@@ -182,7 +182,7 @@ def test_multi_input_join_by_seq():
 
 def test_side_input_sees_latest_value_without_joining():
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [10, Pause(0.05), 11, Pause(0.05), 12]}},
+        source("src", [10, Pause(0.05), 11, Pause(0.05), 12]),
         {"id": "h", "type": "test.hint", "inputs": {"in": "src.out", "hint": "src.out"}},
         {"id": "sink", "type": "testing.collect", "inputs": {"in": "h.out"}}]}
     result = run_graph(spec, extra_types=EXTRA)
@@ -194,7 +194,7 @@ def test_side_input_sees_latest_value_without_joining():
 
 def test_side_input_may_close_a_feedback_loop():
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [1, 2, 3]}},
+        source("src", [1, 2, 3]),
         {"id": "h", "type": "test.hint", "inputs": {"in": "src.out", "hint": "d.out"}},
         {"id": "d", "type": "util.delay", "inputs": {"in": "h.out"}},
         {"id": "sink", "type": "testing.collect", "inputs": {"in": "d.out"}}]}
@@ -205,7 +205,7 @@ def test_side_input_may_close_a_feedback_loop():
 
 def test_derived_packets_keep_seq_and_t():
     stamped = [Packet(i, 100 + i, 5.0 + i, "cam") for i in range(3)]
-    spec = chain(2, {"id": "src", "type": "testing.list", "config": {"items": stamped}})
+    spec = chain(2, source("src", stamped))
     result = run_graph(spec, extra_types=EXTRA)
     assert [(p.seq, p.t, p.source) for p in result.packets] == [(100, 5.0, "cam"), (101, 6.0, "cam"),
                                                                          (102, 7.0, "cam")]
@@ -261,7 +261,7 @@ def test_default_queue_depths_follow_mode_and_port_type():
     from facegraph.engine.runtime import Runtime
 
     spec = {"version": 1, "mode": "offline", "nodes": [
-        {"id": "frames", "type": "testing.list", "config": {"type": "Frame"}},
+        source("frames", [], "Frame"),
         {"id": "w", "type": "source.sine", "config": {"count": 1}},
         {"id": "a", "type": "testing.collect", "inputs": {"in": "frames.out"}},
         {"id": "b", "type": "testing.collect", "inputs": {"in": "w.weights"}},
@@ -293,7 +293,7 @@ class HelperThreadError(Node):
 
 def test_count_error_from_a_helper_thread_with_on_error_stop_stops_the_graph():
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": list(range(5)), "fps": 50}},
+        source("src", list(range(5)), fps=50),
         {"id": "h", "type": "test.helper_error", "inputs": {"in": "src.out"}, "on_error": "stop"},
         {"id": "sink", "type": "testing.collect", "inputs": {"in": "h.out"}}]}
     result = run_graph(spec, extra_types=[*EXTRA, HelperThreadError])
@@ -321,7 +321,7 @@ class SeesWiring(Node):
 def test_open_is_told_which_inputs_are_connected():
     SeesWiring.seen = []
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [1, 2]}},
+        source("src", [1, 2]),
         {"id": "a", "type": "test.sees_wiring", "inputs": {"main": "src.out"}},
         {"id": "b", "type": "test.sees_wiring", "inputs": {"main": "src.out", "extra": "src.out"}},
         {"id": "sink", "type": "testing.collect", "inputs": {"in": "b.out"}}]}

@@ -6,7 +6,7 @@ import numpy as np
 
 from facegraph.engine.packet import Packet
 from facegraph.engine.stats import GraphStats, LatencyRecorder, NodeStats
-from facegraph.engine.testing import TESTING_TYPES, run_graph
+from facegraph.engine.testing import TESTING_TYPES, run_graph, source
 from facegraph.engine.values import Weights
 from tests.plugins.iohelpers import write_video
 
@@ -43,7 +43,7 @@ def test_a_paced_video_and_a_sine_are_measured(tmp_path):
 def test_an_animation_clock_is_not_a_capture_time():
     peak = Weights(("jawOpen",), np.array([1.0], np.float32))
     result, measured = e2e({"version": 1, "mode": "offline", "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [peak], "type": "Weights"}},
+        source("src", [peak], "Weights"),
         {"id": "anim", "type": "animate.peak", "inputs": {"in": "src.out"},
          "config": {"fps": 30, "attack": 1, "hold": 1, "release": 1}},
         {"id": "out", "type": "sink.null", "inputs": {"in": "anim.out"}}]})
@@ -53,7 +53,7 @@ def test_an_animation_clock_is_not_a_capture_time():
 def test_packets_keep_the_flag_and_explicit_stamps_are_not_captures():
     stamped = [Packet(i, i, 5.0 + i, "cam") for i in range(2)] + [Packet(9, 2, 7.0, "cam", True)]
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": stamped}},
+        source("src", stamped),
         {"id": "mid", "type": "util.delay", "inputs": {"in": "src.out"}},
         {"id": "out", "type": "testing.collect", "inputs": {"in": "mid.out"}}]}
     result = run_graph(spec, extra_types=TESTING_TYPES)

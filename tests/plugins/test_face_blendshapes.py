@@ -85,7 +85,7 @@ class NeedsDeep3D(Node):
 
 def test_a_consumer_of_another_coefficient_set_is_refused_at_validation():
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"type": "Frame"}},
+        source("src", [], "Frame"),
         *NODES,
         {"id": "map", "type": "test.needs_deep3d", "inputs": {"expression": "expr.expression"}}]}
     with pytest.raises(GraphError, match=r"expected Expression\[deep3d.exp64\], found "

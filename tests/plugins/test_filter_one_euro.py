@@ -7,7 +7,7 @@ import pytest
 
 from facegraph.engine import GraphError, Packet, build_graph
 from facegraph.engine.face_values import Expression, FaceExpression
-from facegraph.engine.testing import TESTING_TYPES, open_node, run_graph, run_node, stamped
+from facegraph.engine.testing import TESTING_TYPES, open_node, run_graph, run_node, source, stamped
 from facegraph.plugins.filters.channels import MAX_TRACKS
 from facegraph.plugins.filters.one_euro import OneEuroFilter
 from facegraph.plugins.filters.measure import error, lag_frames, moving_average
@@ -105,7 +105,7 @@ def test_ema_alpha_tau_and_config():
 def test_filters_refuse_other_port_types_before_running():
     with pytest.raises(GraphError, match=r"expected Weights\|Expression, found Frame"):
         build_graph({"version": 1, "nodes": [
-            {"id": "s", "type": "testing.list", "config": {"type": "Frame"}},
+            source("s", [], "Frame"),
             {"id": "f", "type": "filter.one_euro", "inputs": {"in": "s.out"}},
             {"id": "o", "type": "sink.null", "inputs": {"in": "f.out"}}]}, extra_types=TESTING_TYPES)
     # and at run time, when an untyped upstream sends something else: a counted error

@@ -7,7 +7,7 @@ import time
 import numpy as np
 
 from facegraph.engine import build_graph
-from facegraph.engine.testing import TESTING_TYPES, run_graph, run_node
+from facegraph.engine.testing import TESTING_TYPES, run_graph, run_node, source
 from facegraph.engine.values import Weights
 from facegraph.plugins.util.delay import Delay
 
@@ -71,7 +71,7 @@ def test_jsonl_refuses_nan_as_a_counted_error(tmp_path):
     bad = Weights(("a",), np.array([np.nan], np.float32))
     good = Weights(("a",), np.array([0.5], np.float32))
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [good, bad, good]}},
+        source("src", [good, bad, good]),
         {"id": "out", "type": "sink.jsonl", "config": {"path": str(out)}, "inputs": {"in": "src.out"}}]}
     result = run_graph(spec, extra_types=TESTING_TYPES)
     assert result.stats.nodes["out"].errors == 1

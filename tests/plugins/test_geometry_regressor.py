@@ -14,7 +14,7 @@ from pythonosc.udp_client import SimpleUDPClient
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.engine.face_values import FaceLandmarks, Landmarks
-from facegraph.engine.testing import TESTING_TYPES, run_graph
+from facegraph.engine.testing import TESTING_TYPES, run_graph, source
 from facegraph.plugins.face.alignment import STABLE_POINTS, CanonicalFrame, similarity
 from facegraph.plugins.face.geometry_regressor import OFFSET_NAMES, SET_NAME, WITH_SCORES, GeometryRegressor
 from facegraph.engine.regressor import FaceInput
@@ -111,7 +111,7 @@ def test_video_mode_is_kept_when_asked_for(renders):
                         extra_types=TESTING_TYPES)
     assert graph.nodes["mesh"].config.running_mode == "video"
     mixed = face_graph(str(renders)) + [
-        {"id": "live", "type": "testing.list", "config": {"items": [1]}},
+        source("live", [1]),
         {"id": "both", "type": "util.delay", "inputs": {"in": "live.out"}},
     ]
     graph = build_graph({"version": 1, "nodes": mixed}, extra_types=TESTING_TYPES)
@@ -146,7 +146,7 @@ def test_nan_landmarks_are_a_counted_error_and_no_packet():
     bad[5] = np.nan
     items = [Landmarks((FaceLandmarks(p, 1.0),), (256, 256)) for p in (good, bad, good)]
     run = run_graph([
-        {"id": "src", "type": "testing.list", "config": {"items": items, "type": "Landmarks"}},
+        source("src", items, "Landmarks"),
         {"id": "geo", "type": "regressor.geometry", "inputs": {"landmarks": "src.out"}, "config": {"pose": False}}],
         "geo.expression")
     assert run.exit_code == 0 and len(run.values) == 2

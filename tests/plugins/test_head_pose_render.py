@@ -17,7 +17,7 @@ from pythonosc.osc_bundle import OscBundle
 
 from facegraph.engine import build_graph
 from facegraph.engine.face_values import Expression, FaceExpression
-from facegraph.engine.testing import TESTING_TYPES
+from facegraph.engine.testing import TESTING_TYPES, source
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.rigs.view import View
@@ -50,7 +50,7 @@ def test_a_turned_render_reaches_vmc_and_live_link_face_with_the_right_sign(expr
     sock.bind(("127.0.0.1", 0))
     take = tmp_path / "take.csv"
     spec = {"version": 1, "mode": "offline", "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": expressions, "type": "Expression"}},
+        source("src", expressions, "Expression"),
         {"id": "vrm", "type": "mapper.vrm", "inputs": {"expression": "src.out"}, "config": {"preset": "vrm0"}},
         {"id": "osc", "type": "sink.osc", "inputs": {"weights": "vrm.weights"},
          "config": {"port": sock.getsockname()[1]}},

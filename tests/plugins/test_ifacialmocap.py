@@ -203,7 +203,7 @@ def test_rate_limits_the_frames_sent():
                                            ({"rate": -1}, "rate")])
 def test_config_errors_are_one_line(config, field):
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [], "type": "Weights"}},
+        source("src", [], "Weights"),
         {"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "src.out"}, "config": config}]}
     with pytest.raises(GraphError, match=f"config '{field}'") as err:
         build_graph(spec, extra_types=TESTING_TYPES)
@@ -213,7 +213,7 @@ def test_config_errors_are_one_line(config, field):
 def test_binding_all_interfaces_warns(caplog):
     with caplog.at_level(logging.WARNING, logger="facegraph"):
         spec = {"version": 1, "nodes": [
-            {"id": "src", "type": "testing.list", "config": {"items": [w()], "type": "Weights"}},
+            source("src", [w()], "Weights"),
             {"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "src.out"},
              "config": {"bind": "0.0.0.0", "port": free_port()}}]}
         assert build_graph(spec, extra_types=TESTING_TYPES).run().exit_code == 0
@@ -224,7 +224,7 @@ def test_port_in_use_is_one_line():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
         taken.bind(("127.0.0.1", 0))
         spec = {"version": 1, "nodes": [
-            {"id": "src", "type": "testing.list", "config": {"items": [w()], "type": "Weights"}},
+            source("src", [w()], "Weights"),
             {"id": "imc", "type": "sink.ifacialmocap", "inputs": {"weights": "src.out"},
              "config": {"port": taken.getsockname()[1]}}]}
         with pytest.raises(StartError, match="cannot listen on 127.0.0.1") as err:

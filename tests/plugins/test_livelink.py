@@ -18,7 +18,7 @@ import pytest
 from facegraph.engine import Packet, build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.engine.face_values import Gaze, Pose
-from facegraph.engine.testing import TESTING_TYPES, Running
+from facegraph.engine.testing import TESTING_TYPES, Running, source
 from facegraph.engine.values import Weights
 
 from .filter_support import pose
@@ -47,7 +47,7 @@ def received(sock) -> list[dict]:
 
 def run(items, mode="offline", **config):
     spec = {"version": 1, "mode": mode, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": items, "type": "Weights"}},
+        source("src", items, "Weights"),
         {"id": "ll", "type": "sink.livelink", "inputs": {"weights": "src.out"}, "config": config}]}
     return build_graph(spec, extra_types=TESTING_TYPES).run()
 

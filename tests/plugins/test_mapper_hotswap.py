@@ -14,7 +14,7 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import FacegraphError
-from facegraph.engine.testing import TESTING_TYPES
+from facegraph.engine.testing import TESTING_TYPES, source
 from facegraph.plugins.mappers.files import load_onnx_mapper
 from tests.plugins.mapper_helpers import COEFFS, expression, random_mlp
 
@@ -59,7 +59,7 @@ def test_swap_good_file_then_refuse_bad_ones(models):
     port = free_udp_port()
     x = np.linspace(-1, 1, len(COEFFS)).astype(np.float32)
     graph = build_graph({"version": 1, "mode": "live", "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [expression(x)] * 300, "type": "Expression", "fps": 100}},
+        source("src", [expression(x)] * 300, "Expression", 100),
         {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "src.out"},
          "config": {"model": str(models["a"]), "control_port": port}},
         {"id": "out", "type": "testing.collect", "inputs": {"in": "rig.weights"}},
@@ -104,7 +104,7 @@ def test_control_port_in_use_is_a_start_error(models):
         busy.bind(("127.0.0.1", 0))
         port = busy.getsockname()[1]
         graph = build_graph({"version": 1, "nodes": [
-            {"id": "src", "type": "testing.list", "config": {"items": [], "type": "Expression"}},
+            source("src", [], "Expression"),
             {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "src.out"},
              "config": {"model": str(models["a"]), "control_port": port}},
         ]}, extra_types=TESTING_TYPES)

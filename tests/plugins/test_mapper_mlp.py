@@ -8,7 +8,7 @@ import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError, GraphErrors
-from facegraph.engine.testing import TESTING_TYPES, run_node
+from facegraph.engine.testing import TESTING_TYPES, run_node, source
 from facegraph.plugins.mappers.files import load_onnx_mapper
 from facegraph.plugins.mappers.mlp import MlpMapper
 from tests.plugins.mapper_helpers import COEFFS, RIG, expression, random_mlp, reference
@@ -65,7 +65,7 @@ def test_missing_coefficient_is_a_counted_error_not_a_crash(model):
     path, _ = model
     short = expression(np.zeros(7), names=COEFFS[:7])
     graph = build_graph({"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [short], "type": "Expression"}},
+        source("src", [short], "Expression"),
         {"id": "map", "type": "mapper.mlp", "config": {"model": str(path)}, "inputs": {"expression": "src.out"}},
         {"id": "out", "type": "testing.collect", "inputs": {"in": "map.weights"}},
     ]}, extra_types=TESTING_TYPES)
@@ -78,7 +78,7 @@ def test_wiring_to_another_regressor_fails_validation_naming_both(tmp_path):
     path = tmp_path / "m.onnx"
     random_mlp(path, regressor="deep3d.bfm09_expression64")
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"type": "Expression"}},
+        source("src", [], "Expression"),
         {"id": "bs", "type": "fake.blendshapes", "inputs": {"in": "src.out"}},
         {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "bs.expression"}, "config": {"model": str(path)}},
         {"id": "out", "type": "sink.null", "inputs": {"in": "rig.weights"}}]}
@@ -118,7 +118,7 @@ def test_bad_model_files_are_validation_errors(tmp_path, kwargs, message):
         assert load_onnx_mapper(path).output_names == ("a", "b")
         return
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"type": "Expression"}},
+        source("src", [], "Expression"),
         {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "src.out"}, "config": {"model": str(path)}}]}
     with pytest.raises(GraphError, match=r"node 'rig' \(mapper.mlp\) config 'model': .*m.onnx: " + message):
         build_graph(spec, extra_types=TESTING_TYPES)

@@ -15,7 +15,7 @@ import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.registry import load_registry
-from facegraph.engine.testing import TESTING_TYPES
+from facegraph.engine.testing import TESTING_TYPES, source
 from facegraph.plugins.face.blendshapes import NAMES
 from tests.conftest import run_facegraph
 from tests.plugins.mapper_helpers import expression
@@ -61,7 +61,7 @@ def test_installed_character_maps_blendshapes_in_a_graph(installed):
     x[NAMES.index("jawOpen")] = 0.5
     x[NAMES.index("browInnerUp")] = 0.4
     graph = build_graph({"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [expression(x, names=NAMES)], "type": "Expression"}},
+        source("src", [expression(x, names=NAMES)], "Expression"),
         {"id": "fox", "type": "examplerig.fox", "inputs": {"expression": "src.out"}},
         {"id": "out", "type": "testing.collect", "inputs": {"in": "fox.weights"}},
     ]}, registry=registry, extra_types=TESTING_TYPES)
@@ -88,7 +88,7 @@ def test_character_refuses_another_regressor(installed):
     with pytest.raises(GraphError, match=r"expected Expression\[mediapipe.blendshapes52\], found "
                                          r"Expression\[deep3d.bfm09_expression64\]"):
         build_graph({"version": 1, "nodes": [
-            {"id": "src", "type": "testing.list", "config": {"type": "Expression"}},
+            source("src", [], "Expression"),
             {"id": "d3", "type": "fake.deep3d", "inputs": {"in": "src.out"}},
             {"id": "fox", "type": "examplerig.fox", "inputs": {"expression": "d3.expression"}},
         ]}, registry=registry, extra_types=[*TESTING_TYPES, Other])

@@ -7,7 +7,7 @@ import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
-from facegraph.engine.testing import TESTING_TYPES, run_node
+from facegraph.engine.testing import TESTING_TYPES, run_node, source
 from facegraph.plugins.mappers.linear import LinearMapper
 from facegraph.plugins.mappers.rename import RenameMapper
 from tests.plugins.mapper_helpers import COEFFS, expression
@@ -42,7 +42,7 @@ def test_rename_face_largest_uses_meta_scale():
 ])
 def test_rename_config_mistakes(config, message):
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"type": "Expression"}},
+        source("src", [], "Expression"),
         {"id": "m", "type": "mapper.rename", "inputs": {"expression": "src.out"}, "config": config}]}
     with pytest.raises(GraphError, match="node 'm'") as info:
         build_graph(spec, extra_types=TESTING_TYPES)
@@ -98,7 +98,7 @@ def test_linear_matrix_bias_clamp_json_and_npz(tmp_path):
 def test_linear_file_mistakes_are_validation_errors(tmp_path, overrides, message):
     path = _linear_file(tmp_path, **overrides)
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"type": "Expression"}},
+        source("src", [], "Expression"),
         {"id": "m", "type": "mapper.linear", "inputs": {"expression": "src.out"}, "config": {"path": str(path)}}]}
     with pytest.raises(GraphError, match=r"node 'm' \(mapper.linear\) config 'path': .*lin.json: " + message):
         build_graph(spec, extra_types=TESTING_TYPES)

@@ -8,7 +8,7 @@ import pytest
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.engine.face_values import Expression, FaceExpression
-from facegraph.engine.testing import TESTING_TYPES, run_graph, run_node
+from facegraph.engine.testing import TESTING_TYPES, run_graph, run_node, source
 from facegraph.plugins.face.blendshapes import NAMES
 from facegraph.plugins.mappers.vrm import VRM0, VRM1, VrmMapper
 from tests.plugins.mapper_helpers import SPEC_VRM0
@@ -66,7 +66,7 @@ def test_joy_and_fun_partition_the_smile():
 
 def test_unknown_preset_is_one_line_with_the_nearest_name():
     spec = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [], "type": "Expression"}},
+        source("src", [], "Expression"),
         {"id": "vrm", "type": "mapper.vrm", "inputs": {"expression": "src.out"}, "config": {"preset": "vrm10"}}]}
     with pytest.raises(GraphError) as err:
         build_graph(spec, extra_types=TESTING_TYPES)
@@ -76,7 +76,7 @@ def test_unknown_preset_is_one_line_with_the_nearest_name():
 def test_an_expression_without_the_scores_is_a_counted_error():
     bad = Expression((FaceExpression(("p000x", "p000y"), [0.1, 0.2]),), "facegraph.geometry478")
     spec = {"version": 1, "mode": "offline", "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": [bad], "type": "Expression"}},
+        source("src", [bad], "Expression"),
         {"id": "vrm", "type": "mapper.vrm", "inputs": {"expression": "src.out"}},
         {"id": "out", "type": "testing.collect", "inputs": {"in": "vrm.weights"}}]}
     result = run_graph(spec)

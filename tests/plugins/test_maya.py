@@ -9,7 +9,7 @@ import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
-from facegraph.engine.testing import TESTING_TYPES, Pause
+from facegraph.engine.testing import TESTING_TYPES, Pause, source
 from facegraph.engine.values import Weights
 from facegraph.plugins.net.maya_port import pack_commands
 from tests.fakes.maya_server import FakeMayaServer
@@ -23,7 +23,7 @@ def w(values, names=("jawOpen", "smile")):
 
 def maya_graph(items, mode="offline", fps=0.0, **config):
     spec = {"version": 1, "mode": mode, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": items, "type": "Weights", "fps": fps}},
+        source("src", items, "Weights", fps),
         {"id": "maya", "type": "sink.maya", "inputs": {"weights": "src.out"},
          "config": {"blendshape": "blendShape1", **config}}]}
     return build_graph(spec, extra_types=TESTING_TYPES)

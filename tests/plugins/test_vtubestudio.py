@@ -15,7 +15,7 @@ import pytest
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.engine.face_values import Gaze, Pose
-from facegraph.engine.testing import TESTING_TYPES
+from facegraph.engine.testing import TESTING_TYPES, source
 from facegraph.engine.values import Weights
 from facegraph.plugins.filters.pose import vector_to_rotation
 from facegraph.plugins.sinks.vtubestudio import PARAMETERS, REST, ScoreReader, parameters
@@ -40,7 +40,7 @@ def params(w):
 
 def vts_graph(items, tmp_path, port, fps=60.0, mode="live", **config):
     spec = {"version": 1, "mode": mode, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": items, "type": "Weights", "fps": fps}},
+        source("src", items, "Weights", fps),
         {"id": "vts", "type": "sink.vtubestudio", "inputs": {"weights": "src.out"},
          "config": {"port": port, "token_file": str(tmp_path / "token.json"), "retry_max": 0.2, **config}}]}
     return build_graph(spec, extra_types=TESTING_TYPES)

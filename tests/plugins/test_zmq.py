@@ -15,7 +15,7 @@ from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.engine.face_values import (Expression, Face, FaceExpression, FaceLandmarks, Faces, Landmarks,
                                           Pose)
-from facegraph.engine.testing import TESTING_TYPES, Running, collect, run_graph
+from facegraph.engine.testing import TESTING_TYPES, Running, collect, run_graph, source
 from facegraph.engine.values import Weights
 from facegraph.plugins.wire import WireError, decode_message, encode_end, encode_packet
 
@@ -203,7 +203,7 @@ def test_in_process_frames_and_expression_round_trip():
                  "config": {"endpoint": f"tcp://127.0.0.1:{port}", "type": "Expression"}}]
     running = Running(rx_nodes, "rx.out")
     tx = {"version": 1, "nodes": [
-        {"id": "src", "type": "testing.list", "config": {"items": values, "type": "Expression"}},
+        source("src", values, "Expression"),
         {"id": "tx", "type": "sink.zmq", "inputs": {"in": "src.out"},
          "config": {"endpoint": f"tcp://127.0.0.1:{port}", "wait_subscribers": 1}}]}
     assert build_graph(tx, extra_types=TESTING_TYPES).run().exit_code == 0
