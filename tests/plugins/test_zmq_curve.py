@@ -163,7 +163,7 @@ def test_binding_beyond_loopback_without_curve_warns(caplog):
     graph = build_graph({"version": 1, "nodes": [
         {"id": "sine", "type": "source.sine", "config": {"count": 1, "fps": 0}},
         {"id": "tx", "type": "sink.zmq", "inputs": {"in": "sine.weights"},
-         "config": {"endpoint": f"tcp://127.0.0.1:{port}", "linger": 0}}]})
+         "config": {"endpoint": f"tcp://127.0.0.1:{free_port()}", "linger": 0}}]})   # libzmq frees `port` later
     with caplog.at_level(logging.WARNING, logger="facegraph"):
         assert graph.run().exit_code == 0
     assert "beyond this machine" not in caplog.text

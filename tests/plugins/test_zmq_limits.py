@@ -1,6 +1,10 @@
 """source.zmq max_bytes in the socket (ZMQ_MAXMSGSIZE): an oversized message is dropped unread, the source lives on."""
 
+import errno
+import time
+
 import numpy as np
+import zmq
 
 from facegraph.engine.values import Weights
 from facegraph.plugins.wire import encode_end, encode_packet
@@ -60,6 +64,18 @@ def test_a_binding_source_drops_the_flooding_peer_and_keeps_the_others(tmp_path)
             rx.stop()
 
 
+def rebind(endpoint: str):
+    """A new sender on the endpoint a closed one held (libzmq frees the port asynchronously)."""
+    deadline = time.monotonic() + 10
+    while True:
+        try:
+            return publisher(endpoint, bind=True)
+        except zmq.ZMQError as exc:
+            if exc.errno != errno.EADDRINUSE or time.monotonic() > deadline:
+                raise
+            time.sleep(0.05)
+
+
 def test_a_connecting_source_gets_a_restarted_sender_again(tmp_path):
     endpoint = f"tcp://127.0.0.1:{free_port()}"
     pub = publisher(endpoint, bind=True)
@@ -69,7 +85,7 @@ def test_a_connecting_source_gets_a_restarted_sender_again(tmp_path):
         pub.send(weights(1))
         rx.wait_for(lambda: rx.seqs() == [1])
         pub.close(0)                     # the sender goes away mid-stream ...
-        pub = publisher(endpoint, bind=True)   # ... and comes back on the same port
+        pub = rebind(endpoint)           # ... and comes back on the same port
         assert wait_subscribed(pub)
         pub.send(weights(2))
         pub.send(encode_end("peer"))
