@@ -177,7 +177,8 @@ def test_a_worker_killed_mid_batch_is_retried_and_every_output_written_once(clus
 def test_rig_train_on_ray_builds_the_local_data_set(cluster, tmp_path):
     address, _ = cluster
     rig = REPO / "graphs" / "rigs" / "facs50" / "rig.yaml"
-    common = ["rig", "train", rig, "--samples", "200", "--epochs", "2", "--quiet"]
+    # the data set is what is compared: the shortest training after it (one epoch of the plain MLP)
+    common = ["rig", "train", rig, "--samples", "200", "--mapper", "mlp", "--epochs", "1", "--quiet"]
     local = run_facegraph(*common, "--out", tmp_path / "l" / "m.onnx", "--save-data", tmp_path / "l.npz",
                           cwd=REPO, timeout=240)
     assert local.returncode == 0, local.stderr
@@ -189,6 +190,16 @@ def test_rig_train_on_ray_builds_the_local_data_set(cluster, tmp_path):
         for key in ("weights", "features", "views"):
             assert a[key].tobytes() == b[key].tobytes(), key      # bit for bit, in sample order
         assert json.loads(str(b["meta"]))["engine"] == "ray"
+
+
+def test_no_address_starts_a_cluster_of_this_run_only(takes, tmp_path):
+    _require_ray()
+    clips, local = takes
+    done = run_facegraph("batch", GRAPH, "--inputs", clips[0], "--out", tmp_path / "out", "--engine", "ray",
+                         "--workers", "1", "--quiet", *DETERMINISTIC, cwd=REPO, timeout=180,
+                         env={"RAY_ADDRESS": ""})   # not a cluster of the environment's either
+    assert done.returncode == 0, done.stderr
+    assert outputs(tmp_path / "out") == {"take0.csv": local["take0.csv"]}
 
 
 def test_an_address_where_no_cluster_answers_is_one_line(tmp_path, cli, takes, monkeypatch):
