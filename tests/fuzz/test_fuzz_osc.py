@@ -39,12 +39,15 @@ def built(address: str, args: list) -> bytes:
     builder = OscMessageBuilder(address)
     for arg in args:
         builder.add_arg(arg)
-    return builder.build().dgram
+    try:
+        return builder.build().dgram
+    except Exception:   # python-osc cannot build every string it is given (it re-parses what it wrote)
+        return osc_string(address.encode()) + osc_string(b",")
 
 
 # well-formed messages with any arguments: what a confused or hostile client would send
 valid = st.builds(built, st.sampled_from([TRIGGER, LOAD, "/facegraph/mapper/rig/x"]),
-                  st.lists(st.one_of(st.text(max_size=30), st.integers(-2**31, 2**31 - 1), st.floats(width=32),
+                  st.lists(st.one_of(st.text(st.characters(blacklist_characters="\0"), max_size=30), st.integers(-2**31, 2**31 - 1), st.floats(width=32),
                                      st.booleans(), st.none(), st.binary(min_size=1, max_size=16)), max_size=3))
 bundles = st.builds(lambda when, parts: b"#bundle\0" + struct.pack(">Q", when)
                     + b"".join(struct.pack(">i", len(p)) + p for p in parts),
