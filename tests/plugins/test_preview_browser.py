@@ -183,3 +183,20 @@ def test_the_mapper_menu_swaps_mappers_and_refuses_one_that_does_not_fit(page, t
     assert refused == f"kept the running mapper: {broken}: missing 'matrix'"
     assert mismatch == (f"kept the running mapper: {other}: expects regressor 'another.set', but this node is "
                         "wired to 'test.set'")
+
+
+def test_a_sine_graphs_bars_equal_its_packets(page):
+    """source.sine with freq 0 holds each channel at 0.5 + 0.5 sin(i pi/4): the bars show exactly those."""
+    from facegraph.engine.graph import build_graph
+    from facegraph.plugins.sources.sine import SineSource
+
+    names = ["jawOpen", "mouthSmileLeft", "eyeBlinkLeft", "browInnerUp", "cheekPuff"]
+    graph = {"version": 1, "mode": "live", "nodes": [
+        {"id": "src", "type": "source.sine", "config": {"names": names, "fps": 30, "freq": 0}},
+        {"id": "pv", "type": "sink.preview", "inputs": {"weights": "src.weights"}}]}
+    sent = SineSource("probe", build_graph(graph).nodes["src"].config).clean_value(0)
+    with Running(graph) as run:
+        page.goto(run.url)
+        until(page, "v.states >= 2")
+        assert bars(page) == {name: f"{round(float(v), 4):.4f}" for name, v in zip(names, sent)}
+        assert page.text_content("#fps") != "–"
