@@ -20,8 +20,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import FacegraphError
-from .graph import Graph, load_graph
+from .graph import Graph, build_graph
 from .node import Source
+from .registry import load_registry
+from .spec import apply_overrides, load_spec
 
 WORK_DIR = ".facegraph-batch"   # temporary outputs inside --out (same file system: the final rename is atomic)
 
@@ -110,9 +112,19 @@ def check_out_dir(out: Path) -> None:
 def make_plan(graph_file: str, patterns: list[str], out: str | Path, overrides: list[str] | None = None) -> Plan:
     """Check everything a batch needs; raises FacegraphError (or the graph's GraphError) on the first mistake."""
     overrides = list(overrides or [])
-    graph = load_graph(graph_file, overrides, mode="offline")
-    source_node, source_field = _source(graph)
     inputs = find_inputs(patterns)
+    spec = load_spec(graph_file)
+    apply_overrides(spec, overrides)
+    spec.mode = "offline"
+    registry = load_registry()
+    for node in spec.nodes:   # checked on an input, not on the graph's own path: source.image's must exist
+        cls = registry.get(node.type)
+        if cls is not None and issubclass(cls, Source):
+            for name, field_spec in cls.config_schema.fields.items():
+                if field_spec.file == "read":
+                    node.config[name] = str(inputs[0])
+    graph = build_graph(spec, registry)
+    source_node, source_field = _source(graph)
     by_stem: dict[str, Path] = {}
     for path in inputs:
         if path.stem in by_stem:

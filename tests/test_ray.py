@@ -174,6 +174,34 @@ def test_a_worker_killed_mid_batch_is_retried_and_every_output_written_once(clus
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted([*local, "batch-report.json"])
 
 
+def test_ray_batch_of_stills_with_a_mapper_the_graph_reads(cluster, tmp_path):
+    """source.image inputs and mapper.mlp's model (declared file="read": shipped through the object store,
+    named relative to the driver's folder, which is not the workers')."""
+    import cv2
+
+    address, _ = cluster
+    stills = tmp_path / "stills"
+    stills.mkdir()
+    face = cv2.imread(str(REPO / "graphs" / "media" / "astronaut.jpg"))
+    cv2.imwrite(str(stills / "a.png"), face)
+    cv2.imwrite(str(stills / "b.png"), cv2.flip(face, 1))
+    shutil.copy(REPO / "graphs" / "rigs" / "facs50" / "mapper.onnx", tmp_path / "my_mapper.onnx")
+    graph = REPO / "graphs" / "stills_to_rig.yaml"
+    common = ["batch", graph, "--inputs", stills / "*.png", "--set", "rig.model=my_mapper.onnx", "--quiet"]
+    local = run_facegraph(*common, "--out", tmp_path / "local", cwd=tmp_path, timeout=120)
+    assert local.returncode == 0, local.stderr
+    ray = run_facegraph(*common, "--out", tmp_path / "ray", "--engine", "ray", "--address", address, cwd=tmp_path,
+                        timeout=180)
+    assert ray.returncode == 0, ray.stderr
+
+    def weights(folder):   # the values of each line; `t` is the reading process's clock
+        return {name: [json.loads(line)["value"] for line in data.decode().splitlines()]
+                for name, data in outputs(folder).items()}
+
+    assert sorted(weights(tmp_path / "ray")) == ["a.jsonl", "b.jsonl"]
+    assert weights(tmp_path / "ray") == weights(tmp_path / "local")
+
+
 def test_rig_train_on_ray_builds_the_local_data_set(cluster, tmp_path):
     address, _ = cluster
     rig = REPO / "graphs" / "rigs" / "facs50" / "rig.yaml"

@@ -104,7 +104,7 @@ class Deep3DRegressor(Regressor):
     needs = ("frame", "landmarks")
     coefficient_set = SET_NAME
     config_schema = Schema(
-        model=Field(str, doc="ONNX export of Deep3DFaceRecon's R-Net: 1x3x224x224 RGB [0, 1] -> 257"),
+        model=Field(str, doc="ONNX export of Deep3DFaceRecon's R-Net: 1x3x224x224 RGB [0, 1] -> 257", file="read"),
         threads=threads_field(),
     )
 

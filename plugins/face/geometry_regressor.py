@@ -63,7 +63,7 @@ class GeometryRegressor(Regressor):
     takes_neutral = True
     config_schema = Schema(
         neutral_image=Field(str, "", "an image of the neutral face to use as the reference (e.g. the rig's "
-                                     "neutral render); empty: captured, estimated or generic"),
+                                     "neutral render); empty: captured, estimated or generic", file="read"),
         calibration=Field(str, "", "name of a captured neutral in the calibration store: loaded when saved, "
                                    "written by a capture", check=lambda v: store.check_name(v) if v else None),
         dir=Field(str, "", "calibrations folder; default: calibrations/ under the user's data dir"),

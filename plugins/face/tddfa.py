@@ -119,8 +119,8 @@ class TddfaRegressor(Regressor):
     needs = ("frame", "faces")
     coefficient_set = SET_NAME
     config_schema = Schema(
-        model=Field(str, doc="ONNX export of 3DDFA_V2: 1x3x120x120 -> 62 parameters"),
-        mean_std=Field(str, doc="the model's parameter mean/std, .npz or .json (62 each)"),
+        model=Field(str, doc="ONNX export of 3DDFA_V2: 1x3x120x120 -> 62 parameters", file="read"),
+        mean_std=Field(str, doc="the model's parameter mean/std, .npz or .json (62 each)", file="read"),
         threads=threads_field(),
     )
 

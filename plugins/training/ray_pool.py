@@ -9,8 +9,8 @@ order, and every sample is an unrelated still (image mode), so the data set does
 which actor rendered what: it equals the local pool's bit for bit for the same seed.
 
 No shared file system: the rig's folder (rig.yaml, its glTF/OBJ and buffers, at most 256 MB)
-travels as a zip, and the face model bundle and the regressor's own files (`--regressor-model`,
-`--mean-std`) as bytes, through Ray's object store; each actor unpacks them into a temporary
+travels as a zip, and the face model bundle and the files the regressor reads (its config fields
+declared `file="read"`: `--regressor-model`, `--mean-std`, a neutral image) as bytes, through Ray's object store; each actor unpacks them into a temporary
 folder on its node. An actor whose process dies is replaced and its chunks rendered again.
 """
 
@@ -109,8 +109,9 @@ def ray_features(rig, weights: np.ndarray, info: Stage1Info, size: int, workers:
     rig_folder = Path(rig.path).resolve().parent
     rig_zip = zip_folder(rig_folder)
     rig_file = Path(rig.path).resolve().relative_to(rig_folder).as_posix()
-    files = {key: _file_bytes(str(info.config[key]), f"regressor's {key} file")
-             for key in ("model", "mean_std") if info.config.get(key)}
+    schema = info.regressor_class().config_schema.fields   # the files it reads: declared file="read"
+    files = {key: _file_bytes(str(value), f"regressor's {key} file")
+             for key, value in info.config.items() if value and key in schema and schema[key].file == "read"}
     user_model, store_model = _model_bytes(model)
     n = len(weights)
     features = np.full((n, len(info.names)), np.nan, np.float32)
