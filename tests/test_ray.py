@@ -202,22 +202,55 @@ def test_ray_batch_of_stills_with_a_mapper_the_graph_reads(cluster, tmp_path):
     assert weights(tmp_path / "ray") == weights(tmp_path / "local")
 
 
-def test_rig_train_on_ray_builds_the_local_data_set(cluster, tmp_path):
-    address, _ = cluster
-    rig = REPO / "graphs" / "rigs" / "facs50" / "rig.yaml"
-    # the data set is what is compared: the shortest training after it (one epoch of the plain MLP)
-    common = ["rig", "train", rig, "--samples", "200", "--mapper", "mlp", "--epochs", "1", "--quiet"]
-    local = run_facegraph(*common, "--out", tmp_path / "l" / "m.onnx", "--save-data", tmp_path / "l.npz",
-                          cwd=REPO, timeout=240)
-    assert local.returncode == 0, local.stderr
-    ray = run_facegraph(*common, "--out", tmp_path / "r" / "m.onnx", "--save-data", tmp_path / "r.npz",
-                        "--engine", "ray", "--address", address, cwd=REPO, timeout=240)
-    assert ray.returncode == 0, ray.stderr
-    with np.load(tmp_path / "l.npz") as a, np.load(tmp_path / "r.npz") as b:
+RIG = REPO / "graphs" / "rigs" / "facs50" / "rig.yaml"
+# the data set is what is compared: the shortest training after it (one epoch of the plain MLP)
+TRAIN = ["rig", "train", RIG, "--samples", "200", "--mapper", "mlp", "--epochs", "1", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def local_data(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("train-local")
+    done = run_facegraph(*TRAIN, "--out", folder / "m.onnx", "--save-data", folder / "data.npz", cwd=REPO, timeout=240)
+    assert done.returncode == 0, done.stderr
+    return folder / "data.npz"
+
+
+def _same_data(local: Path, ray: Path) -> None:
+    with np.load(local) as a, np.load(ray) as b:
         assert len(a["weights"]) > 150
         for key in ("weights", "features", "views"):
             assert a[key].tobytes() == b[key].tobytes(), key      # bit for bit, in sample order
         assert json.loads(str(b["meta"]))["engine"] == "ray"
+
+
+def test_rig_train_on_ray_builds_the_local_data_set(cluster, local_data, tmp_path):
+    address, _ = cluster
+    ray = run_facegraph(*TRAIN, "--out", tmp_path / "m.onnx", "--save-data", tmp_path / "r.npz",
+                        "--engine", "ray", "--address", address, cwd=REPO, timeout=240)
+    assert ray.returncode == 0, ray.stderr
+    _same_data(local_data, tmp_path / "r.npz")
+
+
+def test_a_render_actor_killed_mid_data_set_is_replaced_and_the_data_set_unchanged(cluster, local_data, tmp_path):
+    address, _ = cluster
+    exe = Path(sys.executable).with_name("facegraph")
+    train = subprocess.Popen([str(exe), *map(str, TRAIN), "--out", str(tmp_path / "m.onnx"), "--save-data",
+                              str(tmp_path / "r.npz"), "--engine", "ray", "--address", address], cwd=REPO,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    killed = None
+    deadline = time.monotonic() + 120
+    while killed is None and time.monotonic() < deadline and train.poll() is None:
+        listing = subprocess.run(["ps", "-eo", "pid=,args="], capture_output=True, text=True).stdout
+        rendering = [int(line.split()[0]) for line in listing.splitlines()
+                     if line.split()[1:2] == ["ray::RenderActor.render"]]   # an actor inside a chunk
+        if rendering:
+            os.kill(rendering[0], signal.SIGKILL)
+            killed = rendering[0]
+        time.sleep(0.02)
+    _, err = train.communicate(timeout=240)
+    assert killed is not None, "no render actor was seen rendering to kill"
+    assert train.returncode == 0, err
+    _same_data(local_data, tmp_path / "r.npz")
 
 
 def test_no_address_starts_a_cluster_of_this_run_only(takes, tmp_path):
