@@ -16,42 +16,11 @@ from .node import Node
 from .ports import PortType, port_type_named, register_port_type
 from .regressor import Regressor, regressor_node
 
-# Built-in node modules; registered exactly like third-party plugins.
-BUILTIN_PLUGINS: tuple[str, ...] = (
-    "facegraph.plugins.sources.sine",
-    "facegraph.plugins.util.delay",
-    "facegraph.plugins.sinks.jsonl",
-    "facegraph.plugins.sinks.null",
-    "facegraph.plugins.sources.image",
-    "facegraph.plugins.sources.video",
-    "facegraph.plugins.sources.camera",
-    "facegraph.plugins.sources.zmq_source",
-    "facegraph.plugins.sinks.zmq_sink",
-    "facegraph.plugins.sinks.osc",
-    "facegraph.plugins.sinks.csv_take",
-    "facegraph.plugins.sinks.maya",
-    "facegraph.plugins.sinks.vtubestudio",
-    "facegraph.plugins.sinks.livelink",
-    "facegraph.plugins.sinks.ifacialmocap",
-    "facegraph.plugins.face.detector_node",
-    "facegraph.plugins.face.facemesh_node",
-    "facegraph.plugins.face.blendshapes_node",
-    "facegraph.plugins.face.deep3d",
-    "facegraph.plugins.face.tddfa",
-    "facegraph.plugins.face.geometry_regressor",
-    "facegraph.plugins.filters.one_euro",
-    "facegraph.plugins.filters.ema",
-    "facegraph.plugins.filters.remap",
-    "facegraph.plugins.filters.calibrate",
-    "facegraph.plugins.filters.mirror",
-    "facegraph.plugins.filters.hold",
-    "facegraph.plugins.animate.peak",
-    "facegraph.plugins.mappers.rename",
-    "facegraph.plugins.mappers.linear",
-    "facegraph.plugins.mappers.mlp",
-    "facegraph.plugins.mappers.vrm",
-    "facegraph.plugins.preview.node",
-)
+# Built-in plugin families, one package each with one implementation per hook (its
+# __init__.py); registered exactly like third-party plugins.
+BUILTIN_PLUGINS: tuple[str, ...] = tuple(f"facegraph.plugins.{family}" for family in (
+    "sources", "util", "sinks", "face", "filters", "animate", "mappers", "preview",
+))
 
 ENTRY_POINT_GROUP = "facegraph"
 PLUGINS_ENV = "FACEGRAPH_PLUGINS"       # "name,name": load only these entry points (built-ins always load)

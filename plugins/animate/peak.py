@@ -27,7 +27,6 @@ from __future__ import annotations
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, Input, Node, NodeError, Output, Schema
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import SameAs
 from facegraph.plugins.filters.channels import WEIGHTS_OR_EXPRESSION, Sanitizer, has_face, sanitize
 from facegraph.plugins.filters.easing import EASINGS, ease, scale_value
@@ -53,7 +52,7 @@ def curve(attack: float, hold: float, release: float, fps: float, easing: str, l
     return np.array(rise + [1.0] * h + fall, np.float64)
 
 
-class AnimatePeak(Node):
+class PeakNode(Node):
     """Animates one still expression: neutral -> peak over `attack` s, `hold`, back over `release`.
 
     Output is a stream at `fps` of the input's type (Weights or Expression) with its own
@@ -150,8 +149,3 @@ class AnimatePeak(Node):
             self._schedule()
         else:
             self._next_cycle()
-
-
-@hookimpl
-def facegraph_node_types():
-    return [AnimatePeak]

@@ -5,3 +5,25 @@ A numpy + OpenCV + LiteRT re-implementation of MediaPipe's FaceLandmarker task g
 (anchors, crops, nms, geometry, pose, bundle) know nothing about the engine; the node
 modules (detector, facemesh, blendshapes, deep3d, tddfa) wrap them.
 """
+
+from facegraph.engine.hookspecs import hookimpl
+
+
+@hookimpl
+def facegraph_node_types():
+    """This family's node types; imported here, not at package import, so that a module of
+    the family can import another family's module without a cycle."""
+    from .detector_blazeface import BlazeFaceNode
+    from .landmarks_facemesh import FaceMeshNode
+    return [BlazeFaceNode, FaceMeshNode]
+
+
+@hookimpl
+def facegraph_regressors():
+    """This family's stage-1 regressors; imported here, not at package import, so that a module of
+    the family can import another family's module without a cycle."""
+    from .regressor_blendshapes import BlendshapesRegressor
+    from .regressor_deep3d import Deep3DRegressor
+    from .regressor_geometry import GeometryRegressor
+    from .regressor_tddfa import TddfaRegressor
+    return [BlendshapesRegressor, Deep3DRegressor, GeometryRegressor, TddfaRegressor]

@@ -4,3 +4,18 @@ Every node here has one input `in` (Weights or Expression) and one output `out` 
 same type, so they chain in any order. Each replaces NaN/inf values by the last good value
 of that channel (counted as an error) before doing anything else.
 """
+
+from facegraph.engine.hookspecs import hookimpl
+
+
+@hookimpl
+def facegraph_node_types():
+    """This family's node types; imported here, not at package import, so that a module of
+    the family can import another family's module without a cycle."""
+    from .calibrate import CalibrateFilter
+    from .ema import EmaFilter
+    from .hold import HoldFilter
+    from .mirror import MirrorFilter
+    from .one_euro import OneEuroFilter
+    from .remap import RemapFilter
+    return [CalibrateFilter, EmaFilter, HoldFilter, MirrorFilter, OneEuroFilter, RemapFilter]

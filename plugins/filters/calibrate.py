@@ -22,7 +22,6 @@ import numpy as np
 
 from facegraph.engine import ConfigError, Field, NodeError, Schema
 from facegraph.engine.face_values import Expression
-from facegraph.engine.hookspecs import hookimpl
 
 from . import calibration_store as store
 from .channels import ChannelFilter, has_face, map_tracks
@@ -71,7 +70,7 @@ def mismatch_message(calibration: store.Calibration, path, names: tuple[str, ...
             f"capture a new one with --set {node_id}.capture=true or pick another name")
 
 
-class Calibrate(ChannelFilter):
+class CalibrateFilter(ChannelFilter):
     """Neutral calibration: the performer's neutral face reads 0 and their observed range 0..1.
 
     Captures the neutral face (and range) and saves it by name: at start (`capture: true`;
@@ -204,8 +203,3 @@ def _stream_label(value) -> str:
     if isinstance(value, Expression):
         return f"Expression[{value.regressor}]" if value.regressor else "Expression"
     return "Weights"
-
-
-@hookimpl
-def facegraph_node_types():
-    return [Calibrate]

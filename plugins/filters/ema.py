@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from facegraph.engine import ConfigError, Field, Schema
-from facegraph.engine.hookspecs import hookimpl
 
 from .channels import SmoothingFilter
 from .smoothing import Ema
@@ -38,8 +37,3 @@ class EmaFilter(SmoothingFilter):
 
     def make_smoothers(self):
         return self._make(), self._make()
-
-
-@hookimpl
-def facegraph_node_types():
-    return [EmaFilter]

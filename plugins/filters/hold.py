@@ -26,7 +26,6 @@ import time
 from collections.abc import Callable
 
 from facegraph.engine import Field, Schema
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.values import Weights
 
 from .channels import ChannelFilter, has_face
@@ -92,7 +91,7 @@ class HoldState:
         return self.held is None or self.amount(t) <= 0.0
 
 
-class Hold(ChannelFilter):
+class HoldFilter(ChannelFilter):
     """Tracking loss: holds the last good values, eases to neutral, blends back in when the face returns.
 
     Holds for `hold_ms`, eases over `ease_ms`, returns over `return_ms`; loss is a no-face
@@ -164,8 +163,3 @@ def is_held(value) -> bool:
     """True when `value` came from filter.hold while tracking was lost."""
     meta = value.meta if isinstance(value, Weights) else (value.faces[0].meta if value.faces else {})
     return meta.get("tracking") in ("held", "easing", "eased")
-
-
-@hookimpl
-def facegraph_node_types():
-    return [Hold]

@@ -9,7 +9,6 @@ import numpy as np
 
 from facegraph.engine import ConfigError, Field, Schema
 from facegraph.engine.face_values import Gaze
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.values import Weights
 
 from .channels import ChannelFilter
@@ -59,7 +58,7 @@ def _check_pairs(pairs: list) -> str | None:
     return None
 
 
-class Mirror(ChannelFilter):
+class MirrorFilter(ChannelFilter):
     """Swaps Left/Right shape pairs and mirrors yaw/roll, so the avatar moves like a mirror image.
 
     Pairs are found by name: Left/Right (ARKit), left/right, _L/_R, .L/.R at the end of a
@@ -100,8 +99,3 @@ change sign, pitch stays; a Weights' gaze swaps eyes and its yaw changes sign.
             g = out.gaze  # the eyes swap sides and look the other way sideways
             out = dataclasses.replace(out, gaze=Gaze(-g.right_yaw, g.right_pitch, -g.left_yaw, g.left_pitch))
         return out
-
-
-@hookimpl
-def facegraph_node_types():
-    return [Mirror]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from facegraph.engine import Field, Schema
-from facegraph.engine.hookspecs import hookimpl
 
 from .channels import SmoothingFilter
 from .smoothing import OneEuro
@@ -33,8 +32,3 @@ class OneEuroFilter(SmoothingFilter):
         c = self.config
         return (OneEuro(c.min_cutoff, c.beta, c.d_cutoff),
                 OneEuro(c.pose_min_cutoff, c.pose_beta, c.d_cutoff))
-
-
-@hookimpl
-def facegraph_node_types():
-    return [OneEuroFilter]

@@ -9,7 +9,6 @@ import numpy as np
 
 from facegraph.engine import ConfigError, Field, Schema
 from facegraph.engine.errors import did_you_mean
-from facegraph.engine.hookspecs import hookimpl
 
 from .channels import ChannelFilter
 from .easing import smoothstep
@@ -49,7 +48,7 @@ def apply_curve(x: np.ndarray, curve: str, gamma: float) -> np.ndarray:
     return x
 
 
-class Remap(ChannelFilter):
+class RemapFilter(ChannelFilter):
     """Per-shape dead zone, gain, offset and response curve (linear, smoothstep, gamma), then clamp.
 
     Each value goes: dead zone (|v| below `dead_zone` -> 0, above rescaled so 1 stays 1) ->
@@ -110,8 +109,3 @@ class Remap(ChannelFilter):
         if self.config.clamp:
             out = np.clip(out, 0.0, 1.0)
         return out, pose
-
-
-@hookimpl
-def facegraph_node_types():
-    return [Remap]

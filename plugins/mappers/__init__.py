@@ -1,1 +1,14 @@
 """Mapper nodes: stage-1 expression coefficients -> a rig's blendshape weights."""
+
+from facegraph.engine.hookspecs import hookimpl
+
+
+@hookimpl
+def facegraph_node_types():
+    """This family's node types; imported here, not at package import, so that a module of
+    the family can import another family's module without a cycle."""
+    from .linear import LinearMapper
+    from .mlp import MlpMapper
+    from .rename import RenameMapper
+    from .vrm import VrmMapper
+    return [LinearMapper, MlpMapper, RenameMapper, VrmMapper]

@@ -18,7 +18,7 @@ eye's and 468 the right's, moved off the neutral by (dx, dy):
 
 with the canonical face's RMS radius over the alignment points (5.92 cm) and a 1.2 cm eyeball.
 On the facs50 rig looking sideways the two readings agree within 10 degrees (26 and 25 by
-the scores, 28 and 28-35 by the irises; tests/plugins/test_head_pose_render.py).
+the scores, 28 and 28-35 by the irises; tests/plugins/face/test_head_pose_render.py).
 An expression with neither has no gaze.
 """
 

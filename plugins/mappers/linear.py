@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from facegraph.engine import Field, Schema
-from facegraph.engine.hookspecs import hookimpl
 
 from .file_mapper import CONTROL_SCHEMA, FileMapper
 from .files import cached, load_linear
@@ -27,8 +26,3 @@ class LinearMapper(FileMapper):
     @classmethod
     def load_file(cls, config, path):
         return cached(load_linear, path, config.clamp)
-
-
-@hookimpl
-def facegraph_node_types():
-    return [LinearMapper]

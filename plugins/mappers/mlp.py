@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from facegraph.engine import Field, Schema
-from facegraph.engine.hookspecs import hookimpl
 
 from .file_mapper import CONTROL_SCHEMA, FileMapper
 from .files import cached, load_onnx_mapper
@@ -29,8 +28,3 @@ class MlpMapper(FileMapper):
     @classmethod
     def load_file(cls, config, path):
         return cached(load_onnx_mapper, path, config.backend)
-
-
-@hookimpl
-def facegraph_node_types():
-    return [MlpMapper]

@@ -8,7 +8,6 @@ import numpy as np
 
 from facegraph.engine import Field, Schema
 from facegraph.engine.errors import ConfigError, did_you_mean
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import EXPRESSION
 from facegraph.plugins.face.blendshapes import NAMES as BLENDSHAPE_NAMES
 
@@ -97,8 +96,3 @@ class RenameMapper(Mapper):
             bad = self.sources[int(np.flatnonzero(~np.isfinite(values))[0])]
             raise ValueError(f"node '{self.id}': coefficient '{bad}' is not a finite number")
         return np.clip(values, 0.0, 1.0) if self.config.clamp else values
-
-
-@hookimpl
-def facegraph_node_types():
-    return [RenameMapper]

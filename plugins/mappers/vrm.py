@@ -27,7 +27,6 @@ import numpy as np
 
 from facegraph.engine import Field, Schema
 from facegraph.engine.face_values import FaceExpression
-from facegraph.engine.hookspecs import hookimpl
 
 from .base import Mapper
 
@@ -95,8 +94,3 @@ class VrmMapper(Mapper):
         out = vrm_expressions({n: values[i] for n, i in self._lookup[1].items()})
         ordered = [out[n] for n in VRM1]
         return np.asarray(ordered if self.config.preset == "vrm1" else ordered[:12], np.float32)
-
-
-@hookimpl
-def facegraph_node_types():
-    return [VrmMapper]

@@ -14,7 +14,7 @@ It is not merely "close": every float operation is the one numpy does, in the sa
 order (float32 edge functions evaluated as affine functions of the pixel's column and row inside the
 triangle's clipped bounding box, with the box-origin offset computed in float64 and rounded to
 float32 as numpy's type promotion does), so the output is pixel-identical to the numpy path; the
-tests in tests/plugins/test_raster.py check that exactly. No fastmath (it would let LLVM reassociate
+tests in tests/plugins/rigs/test_raster.py check that exactly. No fastmath (it would let LLVM reassociate
 or fuse multiply-adds and change the last bit), no threads: one image is one thread, which is
 deterministic and what a training worker process wants.
 

@@ -20,7 +20,6 @@ import socket
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
 
 from .head import usable_gaze, usable_pose
@@ -249,8 +248,3 @@ class IFacialMocapSink(Sink):
             sock.close()
             log.info("sink '%s': sent %d frames to %d receivers (%d dropped, %d over the rate, %d bad requests)",
                      self.id, self.sent, len(self.clients), self.dropped, self.skipped, self.ignored)
-
-
-@hookimpl
-def facegraph_node_types():
-    return [IFacialMocapSink]

@@ -8,7 +8,6 @@ import sys
 
 from facegraph.engine import Field, Input, NodeError, Schema, Sink
 from facegraph.engine.errors import FatalNodeError
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.values import to_jsonable
 
 from .last_line import cut_to_last_line
@@ -69,8 +68,3 @@ class JsonlSink(Sink):
             except OSError:
                 pass   # process() already stopped the graph on the failed write
             log.info("sink '%s': wrote %d line%s to %s", self.id, self._lines, "" if self._lines == 1 else "s", self.config.path)
-
-
-@hookimpl
-def facegraph_node_types():
-    return [JsonlSink]

@@ -20,10 +20,9 @@ from datetime import datetime
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
 
-from .csv_take import ANGLES_AT, LIVE_LINK_FACE_COLUMNS
+from .csv import ANGLES_AT, LIVE_LINK_FACE_COLUMNS
 from .head import live_link_angles, usable_gaze, usable_pose
 
 log = logging.getLogger("facegraph")
@@ -193,8 +192,3 @@ class LiveLinkSink(Sink):
             sock.close()
             log.info("sink '%s': sent %d frames to %s:%s (%d dropped)", self.id, self.sent,
                      *self.address[:2], self.dropped)
-
-
-@hookimpl
-def facegraph_node_types():
-    return [LiveLinkSink]

@@ -7,7 +7,6 @@ import time
 
 from facegraph.engine import ConfigError, Field, Input, Schema, Sink
 from facegraph.engine.errors import FatalNodeError
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
 from facegraph.plugins.sinks.head import usable_pose
 from facegraph.plugins.net.maya_port import (SENTINEL, CommandPort, MayaUnavailable, pack_commands, valid_attr,
@@ -174,8 +173,3 @@ class MayaSink(Sink):
         if port is not None:
             port.close()
             log.info("sink '%s': %d frames sent to Maya, %d dropped", self.id, self.sent, self.dropped)
-
-
-@hookimpl
-def facegraph_node_types():
-    return [MayaSink]

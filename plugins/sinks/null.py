@@ -1,7 +1,6 @@
 """sink.null: consumes packets and does nothing (measuring, terminating unused outputs)."""
 
 from facegraph.engine import Input, Sink
-from facegraph.engine.hookspecs import hookimpl
 
 
 class NullSink(Sink):
@@ -12,8 +11,3 @@ class NullSink(Sink):
 
     def process(self, packets):
         return None
-
-
-@hookimpl
-def facegraph_node_types():
-    return [NullSink]

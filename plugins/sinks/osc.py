@@ -13,7 +13,6 @@ from pythonosc.osc_bundle_builder import IMMEDIATELY
 from pythonosc.osc_message_builder import OscMessageBuilder
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
 
 from .head import eye_rotation, fraction, quaternion_xyzw, to_unity, usable_gaze, usable_pose
@@ -231,8 +230,3 @@ class OscSink(Sink):
         if sock is not None:
             sock.close()
             log.info("sink '%s': sent %d frames to %s:%s", self.id, self.sent, *self.address[:2])
-
-
-@hookimpl
-def facegraph_node_types():
-    return [OscSink]

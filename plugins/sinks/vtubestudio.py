@@ -23,7 +23,6 @@ import time
 from pathlib import Path
 
 from facegraph.engine import ConfigError, Field, Input, Schema, Sink
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
 from facegraph.engine.user_dirs import platform_dir
 from facegraph.plugins.net.vtubestudio_api import (REQUIRES_AUTHENTICATION, TOKEN_DENIED, Session, TokenStore,
@@ -314,8 +313,3 @@ class VtubeStudioSink(Sink):
         self._discard_pending()  # a frame the thread could not send (not connected) is a counted drop
         log.info("sink '%s': %d frames sent to VTube Studio, %d dropped, %d reconnects, %d malformed messages "
                  "ignored", self.id, self.sent, self.dropped, self.reconnects, self.session.malformed)
-
-
-@hookimpl
-def facegraph_node_types():
-    return [VtubeStudioSink]

@@ -9,7 +9,6 @@ import time
 import cv2
 
 from facegraph.engine import ConfigError, Field, NodeError, Output, Schema, Source
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import FRAME
 
 from .camera_backends import BACKENDS, BackendError, Plan, devices_line, list_devices, plan
@@ -150,8 +149,3 @@ class CameraSource(Source):
         cap = getattr(self, "cap", None)
         if cap is not None:
             cap.release()
-
-
-@hookimpl
-def facegraph_node_types():
-    return [CameraSource]

@@ -11,7 +11,6 @@ import cv2
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, NodeError, Output, Schema, Source
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import FRAME
 from facegraph.plugins.image_size import MAX_PIXELS, check_declared_size
 
@@ -139,8 +138,3 @@ class ImageSource(Source):
             rounds += 1
             if self.ctx.stop_requested():
                 return
-
-
-@hookimpl
-def facegraph_node_types():
-    return [ImageSource]

@@ -7,7 +7,6 @@ import math
 import numpy as np
 
 from facegraph.engine import Field, Output, Schema, Source
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import WEIGHTS
 from facegraph.engine.values import Weights
 
@@ -74,8 +73,3 @@ class SineSource(Source):
                 block.setflags(write=False)  # rows become read-only views, shared safely
             yield self.packet(Weights(names, block[row]), n)
             n += 1
-
-
-@hookimpl
-def facegraph_node_types():
-    return [SineSource]

@@ -9,7 +9,6 @@ import time
 import cv2
 
 from facegraph.engine import ConfigError, Field, NodeError, Output, Schema, Source
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import FRAME
 
 log = logging.getLogger("facegraph")
@@ -150,8 +149,3 @@ class VideoSource(Source):
         cap = getattr(self, "cap", None)
         if cap is not None:
             cap.release()
-
-
-@hookimpl
-def facegraph_node_types():
-    return [VideoSource]

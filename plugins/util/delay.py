@@ -5,11 +5,10 @@ from __future__ import annotations
 import time
 
 from facegraph.engine import Field, Input, Node, Output, Schema
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.ports import SameAs
 
 
-class Delay(Node):
+class DelayNode(Node):
     """Sleeps `ms` per packet, then passes it on unchanged."""
 
     type_name = "util.delay"
@@ -21,8 +20,3 @@ class Delay(Node):
         if self.config.ms > 0:
             time.sleep(self.config.ms / 1000.0)
         return packets["in"].value
-
-
-@hookimpl
-def facegraph_node_types():
-    return [Delay]

@@ -119,7 +119,7 @@ def test_facegraph_trace_hooks_prints_each_hook_call(tmp_path):
     done = run_facegraph("nodes", env={"FACEGRAPH_TRACE_HOOKS": "1"})
     assert done.returncode == 0
     lines = done.stderr.splitlines()
-    assert "facegraph: hook facegraph_node_types of plugin 'facegraph.plugins.sources.sine' -> [<class " in done.stderr
+    assert "facegraph: hook facegraph_node_types of plugin 'facegraph.plugins.sources' -> [<class " in done.stderr
     assert any(line.startswith("facegraph: hook facegraph_cli_commands of plugin 'facegraph.plugins.rigs.cli' -> "
                                "[Command(") for line in lines)
     assert "facegraph_node_types" not in run_facegraph("nodes").stderr

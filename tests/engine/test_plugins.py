@@ -27,7 +27,7 @@ def facegraph_node_types():
 def test_builtins_register_through_the_hook():
     registry = load_registry(entry_points=False)
     assert set(registry.types) >= {"source.sine", "util.delay", "sink.jsonl", "sink.null"}
-    assert registry.origin["source.sine"] == "facegraph.plugins.sources.sine"
+    assert registry.origin["source.sine"] == "facegraph.plugins.sources"
 
 
 def test_duplicate_type_name_names_both_plugins(tmp_path, monkeypatch):
@@ -36,7 +36,7 @@ def test_duplicate_type_name_names_both_plugins(tmp_path, monkeypatch):
     with pytest.raises(PluginError) as info:
         load_registry(builtins=BUILTIN_PLUGINS + ("dupe_plugin",), entry_points=False)
     assert "'source.sine' is defined twice" in str(info.value)
-    assert "facegraph.plugins.sources.sine" in str(info.value) and "dupe_plugin" in str(info.value)
+    assert "facegraph.plugins.sources" in str(info.value) and "dupe_plugin" in str(info.value)
 
 
 def test_hook_returning_a_non_node_is_named(tmp_path, monkeypatch):

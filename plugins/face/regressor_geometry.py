@@ -1,0 +1,231 @@
+"""regressor.geometry: the geometric stage 1, a "landmark 3DMM" of the face mesh's 478 points.
+
+Each face's landmarks are fitted onto a neutral face by a 3D similarity on points that
+expressions move little (alignment.py), and the offsets from that neutral are the expression:
+the alignment removes head pose and distance, the neutral removes identity. Offsets are in
+percent of the neutral's size (RMS radius of the stable points), 1,434 values named
+p000x, p000y, p000z, ... p477z; `scores: true` appends MediaPipe's 52 blendshape scores.
+
+The neutral reference, in order of precedence:
+1. `captured`: a neutral captured from the performer (at start with `capture: true`, or on an
+   OSC message to `osc_address` at `osc_host:osc_port`), saved by `calibration` name in the
+   calibration store and loaded from it on the next run;
+2. `image`: the face in `neutral_image` (e.g. the rig's neutral render, to score a mapper on
+   renders of the rig: `facegraph rig render RIG -o neutral.png`);
+3. `estimated` (video mode, `estimate: true`): the per-coordinate median of the faces of the
+   last 600 frames (one in four), used once 29 were seen: the performer's resting face, with no
+   capture;
+4. `generic`: MediaPipe's canonical face (neutral.py). Image mode (stills) keeps no state
+   across images, so a still with neither 1 nor 2 is read against the generic face.
+Each face's meta["neutral"] says which was used; changes are logged.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+
+import numpy as np
+
+from facegraph.engine import ConfigError, Field, NodeError, Schema
+from facegraph.engine.face_values import FaceExpression
+from facegraph.plugins.filters import calibration_store as store
+
+from . import bundle
+from .alignment import POINTS, CanonicalFrame, check_points
+from .blendshapes import NAMES as SCORE_NAMES
+from .blendshapes import Blendshapes
+from .regressor_blendshapes import HeadPose
+from .common import backend_field, model_field, threads_field
+from .neutral import NeutralEstimate, generic_neutral
+from facegraph.engine.regressor import VIDEO, FaceInput, Regressor
+
+log = logging.getLogger("facegraph")
+
+SET_NAME = "facegraph.geometry478"
+WITH_SCORES = "facegraph.geometry478+blendshapes52"
+OFFSET_NAMES = tuple(f"p{i:03d}{axis}" for i in range(POINTS) for axis in "xyz")
+PERCENT = 100.0   # offsets in percent of face size: values of order 1, readable in a take file
+MAX_TRACKS = 16   # running estimates kept at once (one per track id)
+
+
+class GeometryRegressor(Regressor):
+    """Landmark offsets from a neutral face, pose-aligned and size-normalised (1,434 values) + head pose.
+
+    Neutral: a captured one (`calibration`), `neutral_image`, a running estimate (video mode)
+    or the generic face; meta["neutral"] says which. `scores: true` adds the 52 blendshape scores.
+    """
+
+    name = "geometry"
+    needs = ("landmarks",)
+    coefficient_set = SET_NAME
+    takes_neutral = True
+    config_schema = Schema(
+        neutral_image=Field(str, "", "an image of the neutral face to use as the reference (e.g. the rig's "
+                                     "neutral render); empty: captured, estimated or generic", file="read"),
+        calibration=Field(str, "", "name of a captured neutral in the calibration store: loaded when saved, "
+                                   "written by a capture", check=lambda v: store.check_name(v) if v else None),
+        dir=Field(str, "", "calibrations folder; default: calibrations/ under the user's data dir"),
+        capture=Field(bool, False, "capture the neutral at start (needs `calibration`)"),
+        frames=Field(int, 30, "faces a capture takes (their median is the neutral)", min=1),
+        estimate=Field(bool, True, "video mode without a captured or image neutral: estimate it from the stream"),
+        scores=Field(bool, False, "append MediaPipe's 52 blendshape scores to the offsets"),
+        osc_port=Field(int, None, "listen for a capture trigger on this UDP port (none: no listener)",
+                       min=0, max=65535),
+        osc_host=Field(str, "127.0.0.1", "address the trigger listener binds"),
+        osc_address=Field(str, "/facegraph/neutral", "OSC address that starts a capture"),
+        pose=Field(bool, True, "also fit the head pose"),
+        threads=threads_field(),
+        backend=backend_field(),
+        model=model_field(),
+    )
+
+    @classmethod
+    def check_config(cls, config) -> None:
+        if (config.capture or config.osc_port is not None) and not config.calibration:
+            raise ConfigError("calibration", "a capture (capture: true or osc_port) needs a calibration name "
+                                             "to save it under, found ''")
+        if config.neutral_image and not os.path.isfile(config.neutral_image):
+            raise ConfigError("neutral_image", f"no such file {config.neutral_image!r}")
+        if not config.osc_address.startswith("/"):
+            raise ConfigError("osc_address", f"expected an OSC address starting with '/', found "
+                                             f"{config.osc_address!r}")
+
+    @classmethod
+    def set_name(cls, config) -> str:
+        return WITH_SCORES if config.scores else SET_NAME
+
+    @classmethod
+    def names_for(cls, config) -> tuple[str, ...]:
+        return OFFSET_NAMES + tuple(SCORE_NAMES) if config.scores else OFFSET_NAMES
+
+    def __init__(self, config, mode=VIDEO, node_id=""):
+        super().__init__(config, mode, node_id)
+        c = config
+        self.label = f"node '{node_id}'" if node_id else "regressor.geometry"
+        self._names = self.names_for(c)   # once: a frame's FaceExpression shares this tuple
+        self.generic = CanonicalFrame(generic_neutral(c.model))
+        self.fixed: tuple[str, CanonicalFrame] | None = None
+        self.estimates: dict[int, tuple[NeutralEstimate, CanonicalFrame | None]] = {}
+        self.capturing: list[np.ndarray] | None = [] if c.capture else None
+        self.folder = store.calibrations_dir(c.dir)
+        self.scores = Blendshapes(bundle.load(c.model, bundle.BLENDSHAPES, c.threads, c.backend)) if c.scores else None
+        self.pose = HeadPose(c.model) if c.pose else None
+        self.trigger = None
+        if c.calibration and not c.capture:
+            self._load_calibration()
+        if self.fixed is None and c.neutral_image:
+            try:
+                self.fixed = ("image", CanonicalFrame(neutral_from_image(c.neutral_image, c.model)))
+            except ValueError as exc:
+                raise NodeError(f"config 'neutral_image': {exc}") from None
+        if c.osc_port is not None:
+            from facegraph.plugins.filters.osc_trigger import OscTrigger
+
+            try:
+                self.trigger = OscTrigger(c.osc_host, c.osc_port, c.osc_address, node_id or "geometry")
+            except OSError as exc:
+                raise NodeError(f"config 'osc_port': cannot listen on {c.osc_host}:{c.osc_port}: "
+                                f"{exc.strerror or exc}") from None
+        if node_id:  # in a graph; Stage1 (training) sets the rig's neutral next
+            log.info("%s: neutral reference: %s", self.label, self.fixed[0] if self.fixed else
+                     ("generic until 29 faces are seen, then estimated" if self._estimating() else "generic"))
+
+    def _estimating(self) -> bool:
+        return self.config.estimate and self.mode == VIDEO
+
+    def _load_calibration(self) -> None:
+        try:
+            saved = store.load(self.folder, self.config.calibration)
+        except store.CalibrationFileError as exc:
+            if store.calibration_path(self.folder, self.config.calibration).exists():
+                raise NodeError(str(exc)) from None
+            return  # not captured yet: the other references apply until a capture
+        if tuple(saved.names) != OFFSET_NAMES:
+            raise NodeError(f"calibration '{saved.name}' holds {len(saved.names)} values of another stream "
+                            f"({saved.stream or 'unknown'}), not a neutral face of regressor.geometry")
+        self.fixed = ("captured", CanonicalFrame(np.asarray(saved.neutral).reshape(POINTS, 3)))
+
+    def use_neutral(self, face: FaceInput) -> None:
+        """The rig's neutral render as the reference (training data, `rig eval`)."""
+        self.fixed = ("rig", CanonicalFrame(face.landmarks.points))
+
+    def reference(self, track_id: int) -> tuple[str, CanonicalFrame]:
+        if self.fixed is not None:
+            return self.fixed
+        if self._estimating() and track_id in self.estimates:
+            frame = self.estimates[track_id][1]
+            if frame is not None:
+                return "estimated", frame
+        return "generic", self.generic
+
+    def run(self, face: FaceInput) -> FaceExpression:
+        points = check_points(face.landmarks.points)
+        if self.trigger is not None and self.trigger.take():
+            self.capturing = []
+            log.info("%s: capturing the neutral face: hold still for %d frames", self.label, self.config.frames)
+        if self.capturing is not None or (self.fixed is None and self._estimating()):
+            self._observe(face.track_id, self.generic.align(points)[0])
+        label, reference = self.reference(face.track_id)
+        values = (reference.offsets(points) * PERCENT).reshape(-1)
+        if self.scores is not None:
+            values = np.concatenate([values, self.scores.scores(points)])
+        meta = {"neutral": label}
+        pose = None
+        if self.pose is not None:
+            pose, extra = self.pose(points, face.image_size)
+            meta.update(extra)
+        if not np.isfinite(values).all():
+            raise ValueError("the alignment gave non-finite offsets")
+        return FaceExpression(self._names, values, pose, face.track_id, meta)
+
+    def _observe(self, track_id: int, aligned: np.ndarray) -> None:
+        """Feed a capture in progress, or the track's running estimate."""
+        if self.capturing is not None:
+            self.capturing.append(aligned)
+            if len(self.capturing) >= self.config.frames:
+                self._finish_capture()
+            return
+        if track_id not in self.estimates:
+            if len(self.estimates) >= MAX_TRACKS:
+                self.estimates.pop(next(iter(self.estimates)))
+            self.estimates[track_id] = (NeutralEstimate(), None)
+        estimate, frame = self.estimates[track_id]
+        if estimate.add(aligned):
+            if frame is None:
+                log.info("%s: neutral reference: estimated from %d faces (track %d)", self.label, estimate.count,
+                         track_id)
+            self.estimates[track_id] = (estimate, CanonicalFrame(estimate.current()))
+
+    def _finish_capture(self) -> None:
+        neutral = np.median(np.stack(self.capturing), axis=0)
+        self.capturing = None
+        self.fixed = ("captured", CanonicalFrame(neutral))
+        flat = tuple(float(v) for v in neutral.reshape(-1))
+        calibration = store.Calibration(self.config.calibration, OFFSET_NAMES, flat, flat, self.config.frames,
+                                        "Landmarks[mediapipe.478] aligned to the generic face")
+        try:
+            path = store.save(calibration, self.folder)
+            log.info("%s: neutral reference: captured, saved to %s", self.label, path)
+        except OSError as exc:
+            log.error("%s: neutral captured but not saved to %s: %s", self.label, self.folder, exc)
+
+    def close(self) -> None:
+        if self.trigger is not None:
+            self.trigger.close()
+
+
+def neutral_from_image(path: str, model: str = "") -> np.ndarray:
+    """(478, 3) pixel landmarks of the face in an image file (IMAGE mode); ValueError when unreadable or faceless."""
+    from facegraph.plugins.sources.image import read_image
+
+    from .pipeline import FaceLandmarker
+
+    image = read_image(path) if path else None
+    if image is None:
+        raise ValueError(f"cannot read an image from {path!r}")
+    faces = FaceLandmarker(model, threads=1, tracking=False, blendshapes=False, pose=False).process(image)
+    if not faces:
+        raise ValueError(f"{path}: no face found in the neutral image")
+    h, w = image.shape[:2]
+    return faces[0].landmarks * np.array([w, h, w], np.float32)

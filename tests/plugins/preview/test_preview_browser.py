@@ -1,0 +1,202 @@
+"""The preview page in a real headless Chromium (Debian's package, driven by Playwright).
+
+Skipped with the reason where Chromium or Playwright is missing; CI sets FACEGRAPH_REQUIRE_BROWSER=1,
+which turns that skip into a failure.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from tests.plugins.preview_support import Running, Steered, browser_or_skip, free_port, wait_for
+
+REPO = Path(__file__).resolve().parents[3]
+BACKGROUND = np.array([0x42, 0x3c, 0x3a])   # the 3D view's clear colour, BGR
+
+
+@pytest.fixture(scope="module")
+def browser():
+    playwright, browser = browser_or_skip()
+    yield browser
+    browser.close()
+    playwright.stop()
+
+
+@pytest.fixture
+def page(browser):
+    context = browser.new_context(viewport={"width": 1100, "height": 800})
+    page = context.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    yield page
+    context.close()
+    assert not errors, errors
+
+
+def until(page, predicate: str, timeout: float = 30_000) -> None:
+    """Wait for a JS arrow function over `window.facegraphPreview` (named `v`) to hold."""
+    page.wait_for_function(f"() => {{ const v = window.facegraphPreview; return !!v && ({predicate}); }}",
+                           timeout=timeout)
+
+
+def bars(page) -> dict[str, str]:
+    return page.eval_on_selector_all("#bars .bar", "rows => Object.fromEntries(rows.map(r => [r.dataset.name, r.dataset.value]))")
+
+
+def rig_pixels(page) -> np.ndarray:
+    """The 3D canvas after the next two animation frames (the last state drawn), as a BGR image."""
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+    return cv2.imdecode(np.frombuffer(page.locator("#rig").screenshot(), np.uint8), cv2.IMREAD_COLOR)
+
+
+def spec(bucket: str, **config) -> dict:
+    return {"version": 1, "mode": "live", "nodes": [
+        {"id": "src", "type": "testing.steered", "config": {"bucket": bucket, "fps": 30}},
+        {"id": "pv", "type": "sink.preview", "inputs": {"frame": "src.frame", "weights": "src.weights"},
+         "config": config}]}
+
+
+def test_the_frame_updates_and_the_bars_follow_the_weights(page):
+    Steered.state["bars"] = {"jawOpen": 0.0, "mouthSmileLeft": 0.25, "eyeBlinkRight": 0.75}
+    with Running(spec("bars")) as run:
+        page.goto(run.url)
+        until(page, "v.frames >= 2")
+        first = page.eval_on_selector("#frame", "c => [c.dataset.seq, c.getContext('2d').getImageData(80, 60, 1, 1).data.join()]")
+        until(page, f"document.getElementById('frame').dataset.seq !== '{first[0]}'")
+        later = page.eval_on_selector("#frame", "c => [c.dataset.seq, c.getContext('2d').getImageData(80, 60, 1, 1).data.join()]")
+        assert later[1] != first[1], "the frame's pixels did not change"
+        assert page.eval_on_selector("#frame", "c => [c.width, c.height]") == [160, 120]
+        for values in ({"jawOpen": 0.0, "mouthSmileLeft": 0.25, "eyeBlinkRight": 0.75},
+                       {"jawOpen": 1.0, "mouthSmileLeft": 0.125, "eyeBlinkRight": 0.5}):
+            Steered.state["bars"] = values
+            expected = {name: f"{value:.4f}" for name, value in values.items()}
+            until(page, "JSON.stringify(Object.fromEntries([...document.querySelectorAll('#bars .bar')]"
+                        ".map(r => [r.dataset.name, r.dataset.value]))) === "
+                        + json.dumps(json.dumps(expected, separators=(",", ":"))))
+            assert bars(page) == expected
+        assert page.text_content("#status") == "live"
+        assert "ms" in page.text_content("#latency")
+
+
+@pytest.mark.parametrize("rig", ["facs50", "ict52"])
+def test_the_rig_is_drawn_and_its_mouth_opens_with_jawOpen(page, rig):
+    # facs50 has no shape called jawOpen: its AU26 stands for it (the rig file's arkit hint)
+    bucket = f"rig-{rig}"
+    Steered.state[bucket] = {"jawOpen": 0.0}
+    with Running(spec(bucket, rig=str(REPO / f"graphs/rigs/{rig}/rig.yaml"), jpeg_fps=0)) as run:
+        page.goto(run.url)
+        until(page, "v.rigReady && v.states >= 1", timeout=60_000)
+        closed = rig_pixels(page)
+        Steered.state[bucket] = {"jawOpen": 1.0}
+        until(page, "v.last.values[0] === 1")
+        opened = rig_pixels(page)
+        if rig == "facs50":   # the page's own-name and alias lookup: AU26 moves, nothing else
+            assert page.evaluate("() => window.facegraphPreview.hello.rig.alias.jawOpen") == ["AU26"]
+    height, width = closed.shape[:2]
+    face = np.any(np.abs(closed.astype(int) - BACKGROUND) > 12, axis=2)
+    assert face.mean() > 0.15, "the 3D view is blank"
+    assert closed.std() > 10
+    diff = np.abs(opened.astype(int) - closed.astype(int)).sum(axis=2) > 30
+    ys, xs = np.nonzero(diff)
+    assert len(ys) > 200, "jawOpen 1 did not change the picture"
+    rows = np.nonzero(face.any(axis=1))[0]
+    top, bottom = rows.min(), rows.max()
+    # the change is the mouth and chin: the lower part of the face, around its vertical centre line
+    assert np.median(ys) > top + 0.55 * (bottom - top), (np.median(ys), top, bottom)
+    assert abs(np.median(xs) - width / 2) < 0.1 * width
+    upper = diff[top:top + (bottom - top) // 3].mean()
+    lower = diff[top + 2 * (bottom - top) // 3:bottom].mean()
+    assert lower > 10 * max(upper, 1e-4), (upper, lower)
+
+
+def test_the_neutral_button_triggers_a_capture(page, tmp_path):
+    """filter.calibrate's own OSC trigger: a click restarts its capture, which saves the neutral again."""
+    Steered.state["neutral"] = {"jawOpen": 0.5}
+    port = free_port()
+    graph = spec("neutral", neutral_port=port, neutral_address="/facegraph/calibrate")
+    graph["nodes"].insert(1, {"id": "cal", "type": "filter.calibrate", "inputs": {"in": "src.weights"},
+                              "config": {"name": "me", "dir": str(tmp_path), "frames": 3, "osc_port": port}})
+    graph["nodes"][2]["inputs"]["weights"] = "cal.out"
+    saved = tmp_path / "me.json"
+    with Running(graph) as run:
+        wait_for(saved.exists, "the first capture (at start) was not saved")
+        saved.unlink()
+        page.goto(run.url)
+        until(page, "v.hello !== null")
+        assert page.is_visible("#neutral")
+        page.click("#neutral")
+        page.wait_for_selector("#reply[data-ok='true']")
+        assert "neutral capture requested" in page.text_content("#reply")
+        wait_for(saved.exists, "the click did not start a capture")
+    assert json.loads(saved.read_text())["neutral"] == [0.5]
+
+
+def test_the_mapper_menu_swaps_mappers_and_refuses_one_that_does_not_fit(page, tmp_path, cli):
+    def linear(name: str, outputs: list[str], regressor: str = Steered.regressor) -> str:
+        path = tmp_path / name
+        path.write_text(json.dumps({"inputs": ["jawOpen"], "outputs": outputs, "matrix": [[1.0]] * len(outputs),
+                                    "regressor": regressor}))
+        return str(path)
+
+    first, second = linear("a.json", ["jaw"]), linear("b.json", ["mouth"])
+    other, broken = linear("c.json", ["jaw"], "another.set"), tmp_path / "d.json"
+    broken.write_text('{"inputs": ["jawOpen"], "outputs": ["jaw"]}')
+    Steered.state["mapper"] = {"jawOpen": 0.5}
+    control = free_port()
+    graph = {"version": 1, "mode": "live", "nodes": [
+        {"id": "src", "type": "testing.steered", "config": {"bucket": "mapper", "fps": 30}},
+        {"id": "map", "type": "mapper.linear", "inputs": {"expression": "src.expression"},
+         "config": {"path": first, "control_port": control}},
+        {"id": "pv", "type": "sink.preview", "inputs": {"weights": "map.weights"},
+         "config": {"mapper_node": "map", "mapper_port": control, "mappers": [first, second, other, str(broken)]}}]}
+    with Running(graph) as run:
+        page.goto(run.url)
+        until(page, "v.states >= 1")
+        assert list(bars(page)) == ["jaw"]
+        page.select_option("#mapper", "1")
+        page.click("#load")
+        page.wait_for_selector("#reply[data-ok='true']")
+        assert page.text_content("#reply") == f"now mapping with {second}"
+        until(page, "v.last.names[0] === 'mouth'")
+        page.select_option("#mapper", "3")
+        page.click("#load")
+        page.wait_for_selector("#reply[data-ok='false']")
+        refused = page.text_content("#reply")
+        page.select_option("#mapper", "2")
+        page.click("#load")
+        page.wait_for_function(f"() => document.getElementById('reply').textContent.includes('another.set')")
+        mismatch = page.text_content("#reply")
+        assert list(bars(page)) == ["mouth"]   # both refusals kept the running mapper
+    # the same one line as the command line gives for that file
+    cli_graph = tmp_path / "g.yaml"
+    cli_graph.write_text(json.dumps({"version": 1, "nodes": [
+        {"id": "src", "type": "source.sine", "config": {"names": ["jawOpen"]}},
+        {"id": "map", "type": "mapper.linear", "inputs": {"expression": "src.weights"}, "config": {"path": str(broken)}}]}))
+    code, _, err = cli("validate", cli_graph)
+    assert code == 1 and err.count("\n") == 1
+    assert err.strip().endswith(f"config 'path': {broken}: missing 'matrix'")
+    assert refused == f"kept the running mapper: {broken}: missing 'matrix'"
+    assert mismatch == (f"kept the running mapper: {other}: expects regressor 'another.set', but this node is "
+                        "wired to 'test.set'")
+
+
+def test_a_sine_graphs_bars_equal_its_packets(page):
+    """source.sine with freq 0 holds each channel at 0.5 + 0.5 sin(i pi/4): the bars show exactly those."""
+    from facegraph.engine.graph import build_graph
+    from facegraph.plugins.sources.sine import SineSource
+
+    names = ["jawOpen", "mouthSmileLeft", "eyeBlinkLeft", "browInnerUp", "cheekPuff"]
+    graph = {"version": 1, "mode": "live", "nodes": [
+        {"id": "src", "type": "source.sine", "config": {"names": names, "fps": 30, "freq": 0}},
+        {"id": "pv", "type": "sink.preview", "inputs": {"weights": "src.weights"}}]}
+    sent = SineSource("probe", build_graph(graph).nodes["src"].config).clean_value(0)
+    with Running(graph) as run:
+        page.goto(run.url)
+        until(page, "v.states >= 2")
+        assert bars(page) == {name: f"{round(float(v), 4):.4f}" for name, v in zip(names, sent)}
+        assert page.text_content("#fps") != "–"

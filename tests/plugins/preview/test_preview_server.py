@@ -1,0 +1,296 @@
+"""sink.preview's server without a browser: Host/Origin checks, malformed messages, a stalled viewer,
+the rig it serves, its config errors and `facegraph preview`'s wiring."""
+
+from __future__ import annotations
+
+import base64
+import http.client
+import json
+import logging
+import os
+import socket
+from pathlib import Path
+
+import pytest
+from websockets.exceptions import InvalidStatus
+from websockets.sync.client import connect
+
+from facegraph.engine.errors import GraphError
+from facegraph.engine.graph import build_graph
+from facegraph.engine.spec import load_spec
+from facegraph.plugins.preview.guard import Guard
+from facegraph.plugins.preview.insert import PreviewOptions, insert_preview
+from facegraph.plugins.preview.rig_asset import load_rig_asset
+from facegraph.plugins.rigs.rig import RigError
+
+from tests.plugins.preview_support import Running, Steered, wait_for
+from tests.plugins.rig_helpers import write_gltf_rig, write_obj_rig
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+def preview_spec(bucket: str, mode: str = "live", source: dict | None = None, **config) -> dict:
+    return {"version": 1, "mode": mode, "nodes": [
+        {"id": "src", "type": "testing.steered", "config": {"bucket": bucket, **(source or {})}},
+        {"id": "pv", "type": "sink.preview", "inputs": {"frame": "src.frame", "weights": "src.weights"},
+         "config": config}]}
+
+
+def get(port: int, path: str = "/", host: str | None = None, origin: str | None = None) -> tuple[int, bytes, dict]:
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    headers = {"Host": host or f"127.0.0.1:{port}"}
+    if origin:
+        headers["Origin"] = origin
+    conn.request("GET", path, headers=headers)
+    response = conn.getresponse()
+    return response.status, response.read(), dict(response.getheaders())
+
+
+def raw_websocket(port: int, host: str, origin: str | None) -> tuple[socket.socket, str]:
+    """A WebSocket handshake by hand (any Host, no Origin); returns the socket and the status line."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)   # before connecting: a small window, soon full
+    sock.settimeout(10)
+    sock.connect(("127.0.0.1", port))
+    key = base64.b64encode(os.urandom(16)).decode()
+    lines = [f"GET /ws HTTP/1.1", f"Host: {host}", "Upgrade: websocket", "Connection: Upgrade",
+             f"Sec-WebSocket-Key: {key}", "Sec-WebSocket-Version: 13"] + ([f"Origin: {origin}"] if origin else [])
+    sock.sendall(("\r\n".join(lines) + "\r\n\r\n").encode())
+    head = b""
+    while b"\r\n\r\n" not in head:
+        chunk = sock.recv(1)
+        if not chunk:
+            break
+        head += chunk
+    return sock, head.split(b"\r\n", 1)[0].decode()
+
+
+def messages_until(ws, kind: str, limit: int = 500) -> dict:
+    for _ in range(limit):
+        message = ws.recv(timeout=10)
+        if isinstance(message, str) and json.loads(message)["type"] == kind:
+            return json.loads(message)
+    raise AssertionError(f"no {kind} message")
+
+
+def test_guard_accepts_only_its_own_host_and_origin():
+    guard = Guard("127.0.0.1", 8080)
+    assert guard.refusal("127.0.0.1:8080", None, websocket=False) is None
+    assert guard.refusal("localhost:8080", "http://localhost:8080", websocket=True) is None
+    assert "Host" in guard.refusal("evil.example:8080", None, websocket=False)        # DNS rebinding
+    assert "Host" in guard.refusal("127.0.0.1:9999", None, websocket=False)
+    assert "Host" in guard.refusal(None, None, websocket=False)
+    assert "Origin" in guard.refusal("127.0.0.1:8080", "http://evil.example", websocket=True)
+    assert "Origin" in guard.refusal("127.0.0.1:8080", "http://127.0.0.1:8080.evil.example", websocket=False)
+    assert "Origin" in guard.refusal("127.0.0.1:8080", None, websocket=True)          # not a browser page
+    wildcard = Guard("0.0.0.0", 8080)
+    assert wildcard.refusal("192.168.1.20:8080", None, websocket=False) is None
+    assert "Host" in wildcard.refusal("rebound.example:8080", None, websocket=False)
+
+
+def test_http_and_websocket_refuse_a_foreign_host_or_origin():
+    with Running(preview_spec("guard")) as run:
+        port = run.preview.server.port
+        status, body, headers = get(port)
+        assert status == 200 and b"facegraph preview" in body
+        assert "frame-ancestors 'none'" in headers["Content-Security-Policy"]
+        assert get(port, host=f"localhost:{port}")[0] == 200
+        assert get(port, "/static/three/three.module.min.js")[0] == 200
+        assert get(port, "/static/three/LICENSE")[0] == 200
+        assert get(port, host=f"evil.example:{port}")[0] == 403
+        assert get(port, origin="http://evil.example")[0] == 403
+        assert get(port, "/static/../node.py")[0] == 404
+        assert get(port, "/rig/x")[0] == 404   # no rig configured
+        with pytest.raises(InvalidStatus) as refused:
+            connect(f"ws://127.0.0.1:{port}/ws", origin="http://evil.example", open_timeout=10)
+        assert refused.value.response.status_code == 403
+        for host, origin in ((f"evil.example:{port}", f"http://evil.example:{port}"), (f"127.0.0.1:{port}", None)):
+            sock, status_line = raw_websocket(port, host, origin)
+            sock.close()
+            assert " 403 " in status_line, (host, origin, status_line)
+        assert run.preview.server.refused == 5
+        with connect(f"ws://127.0.0.1:{port}/ws", origin=f"http://127.0.0.1:{port}", open_timeout=10) as ws:
+            hello = json.loads(ws.recv(timeout=10))
+            assert hello["type"] == "hello" and hello["inputs"] == ["frame", "weights"]
+
+
+def test_malformed_messages_are_ignored_and_counted():
+    Steered.state["malformed"] = {"jawOpen": 0.25}
+    with Running(preview_spec("malformed")) as run:
+        port = run.preview.server.port
+        with connect(f"ws://127.0.0.1:{port}/ws", origin=f"http://127.0.0.1:{port}", open_timeout=10) as ws:
+            for bad in (b"\x00binary", "not json", "[]", '{"type": 5}', '{"type": "reboot"}',
+                        '{"type": "mapper", "index": "../../etc/passwd"}', '{"type": "mapper", "index": 0}',
+                        json.dumps({"type": "neutral", "pad": "x" * 5000})):
+                ws.send(bad)
+            ws.send('{"type": "neutral"}')
+            reply = messages_until(ws, "reply")
+            assert reply == {"type": "reply", "command": "neutral", "ok": False,
+                             "text": "no neutral trigger in this graph"}
+            state = messages_until(ws, "state")
+            assert state["names"] == ["jawOpen"] and state["values"] == [0.25]
+        assert run.preview.server.malformed == 8
+
+
+def test_a_viewer_that_never_reads_does_not_hold_up_the_graph():
+    """A stalled tab fills its own queue (drops counted) while the graph and another tab go on."""
+    source = {"fps": 200, "width": 640, "height": 480, "noise": True}
+    run = Running(preview_spec("stalled", source=source, jpeg_width=640, jpeg_quality=100, jpeg_fps=60,
+                               rate=100, queue=2))
+    try:
+        port = run.preview.server.port
+        stalled, status_line = raw_websocket(port, f"127.0.0.1:{port}", f"http://127.0.0.1:{port}")
+        assert " 101 " in status_line
+        server = run.preview.server
+        wait_for(lambda: len(server.viewers) == 1, "the stalled viewer did not register")
+        stalled_viewer = next(iter(server.viewers))
+        wait_for(lambda: stalled_viewer.dropped > 20, "the stalled viewer never overflowed its queue")
+        sink = run.runtime.runners["pv"].stats
+        before = sink.packets_in
+        with connect(f"ws://127.0.0.1:{port}/ws", origin=f"http://127.0.0.1:{port}", open_timeout=10,
+                     max_size=None) as ws:
+            first = messages_until(ws, "state")["seq"]
+            later = [messages_until(ws, "state")["seq"] for _ in range(5)]
+            assert later[-1] > first
+        wait_for(lambda: sink.packets_in > before + 50, "the graph stopped moving")
+        wait_for(lambda: len(server.viewers) == 1, "a closed tab stayed registered")   # only the stalled one
+        result = run.stop()   # with the stalled tab still connected: it is cut off, not waited for
+        stalled.close()
+    finally:
+        run.runtime.request_stop()
+    assert result.exit_code == 0
+    assert server.dropped_total() >= 20
+
+
+def test_config_mistakes_are_one_line_errors(tmp_path):
+    def error(**config) -> str:
+        with pytest.raises(GraphError) as caught:
+            build_graph(preview_spec("config", **config), extra_types=[Steered])
+        assert "\n" not in str(caught.value)
+        return str(caught.value)
+
+    assert "0.0.0.0 is not a loopback address; set remote: true" in error(host="0.0.0.0")
+    assert "'mappers': a mapper menu needs mapper_port" in error(mappers=["a.onnx"])
+    assert "'mapper_node': mapper_port needs the id" in error(mapper_port=9000)
+    assert "node 'pv'" in error(rig=str(tmp_path / "none.yaml")) and "'rig'" in error(rig=str(tmp_path / "none.yaml"))
+    build_graph(preview_spec("config", host="0.0.0.0", remote=True), extra_types=[Steered])
+
+
+def test_a_remote_bind_needs_the_option_and_warns(caplog):
+    with caplog.at_level(logging.WARNING, logger="facegraph"):
+        with Running(preview_spec("remote", host="0.0.0.0", remote=True)) as run:
+            port = run.preview.server.port
+            assert get(port)[0] == 200
+            assert get(port, host=f"rebound.example:{port}")[0] == 403
+    assert any("anyone who can reach this machine" in r.getMessage() for r in caplog.records)
+
+
+def test_the_rigs_are_served_from_their_own_files_or_exported(tmp_path):
+    facs50 = load_rig_asset(str(REPO / "graphs/rigs/facs50/rig.yaml"))
+    assert set(facs50.files) == {"facs50.gltf", "facs50.bin"}
+    assert facs50.alias["jawOpen"] == ["AU26"] and "AU26" not in facs50.alias
+    assert facs50.files["facs50.bin"] == (REPO / "graphs/rigs/facs50/facs50.bin").read_bytes()
+    obj = load_rig_asset(str(write_obj_rig(tmp_path)))
+    doc = json.loads(obj.files[obj.entry])
+    assert doc["meshes"][0]["extras"]["targetNames"] == ["lift", "widen"]
+    assert doc["buffers"][0]["uri"] in obj.files
+    assert not list(tmp_path.glob("*.gltf"))   # exported in memory, nothing left in the rig folder
+    (tmp_path / "gltf").mkdir()
+    rig = write_gltf_rig(tmp_path / "gltf")
+    gltf = rig.parent / "quad.gltf"
+    doc = json.loads(gltf.read_text())
+    doc["buffers"][0]["uri"] = "../secret.bin"
+    gltf.write_text(json.dumps(doc))
+    with pytest.raises(RigError, match="serves buffers next to the glTF only"):
+        load_rig_asset(str(rig))
+
+
+def test_the_preview_command_wires_frame_landmarks_expression_and_the_weights_a_sink_gets():
+    spec = load_spec(REPO / "graphs/webcam_rig_vmc.yaml")
+    graph = build_graph(spec)
+    to_osc = spec.node("osc").inputs["weights"]   # what the avatar gets (after smoothing and hold)
+    node = insert_preview(spec, graph, PreviewOptions())
+    assert {p: f"{w.node}.{w.output}" for p, w in node.inputs.items()} == {
+        "frame": "cam.frame", "landmarks": "mesh.landmarks", "expression": "expr.expression",
+        "weights": f"{to_osc.node}.{to_osc.output}"}
+    assert node.config["rig"].endswith("graphs/rigs/facs50/rig.yaml")
+    assert node.config["mappers"][0] == "graphs/rigs/facs50/mapper.onnx"
+    assert any(m.endswith("ict52/mapper.onnx") for m in node.config["mappers"])
+    assert node.config["mapper_node"] == "rig" and node.config["mapper_port"] == spec.node("rig").config["control_port"]
+    assert "neutral_port" not in node.config   # expr has no calibration name
+    build_graph(spec)   # the result validates
+
+
+def test_the_preview_command_refuses_another_host_without_remote(cli):
+    code, out, err = cli("preview", REPO / "graphs/webcam_rig_vmc.yaml", "--host", "0.0.0.0")
+    assert code == 1 and out == ""
+    assert err.strip() == ("facegraph: --host 0.0.0.0: not a loopback address; add --remote to serve other "
+                           "machines (whoever reaches it sees the camera)")
+
+
+def test_a_missing_browser_skips_but_fails_where_it_is_required(monkeypatch):
+    from tests.plugins import preview_support
+
+    monkeypatch.setattr(preview_support, "CHROMIUM", "/nonexistent/chromium")
+    monkeypatch.setattr(preview_support.shutil, "which", lambda name: None)
+    monkeypatch.delenv("FACEGRAPH_REQUIRE_BROWSER", raising=False)
+    with pytest.raises(pytest.skip.Exception, match="no Chromium at /nonexistent/chromium"):
+        preview_support.browser_or_skip()
+    monkeypatch.setenv("FACEGRAPH_REQUIRE_BROWSER", "1")
+    with pytest.raises(pytest.fail.Exception, match="FACEGRAPH_REQUIRE_BROWSER=1 but no Chromium"):
+        preview_support.browser_or_skip()
+
+
+def test_nothing_is_encoded_for_tabs_whose_queues_are_full():
+    from facegraph.plugins.preview.server import PreviewServer
+    from facegraph.plugins.preview.viewer import Viewer
+
+    server = PreviewServer("127.0.0.1", 0, None, hello=dict, on_command=lambda viewer, command: None, queue=1)
+    try:
+        built = []
+        make = lambda: built.append(1) or ["message"]   # noqa: E731
+        stalled, reading = Viewer(1), Viewer(1)
+        server.viewers.update({stalled, reading})
+        server.broadcast(make)                    # both have room: built once, offered to both
+        assert built == [1] and stalled.dropped == reading.dropped == 0
+        assert reading.take(0.1) == ["message"]
+        server.broadcast(make)                    # one has room: built; the full one drops its oldest
+        assert built == [1, 1] and stalled.dropped == 1 and reading.dropped == 0
+        server.broadcast(make)                    # both full: nothing built, each counts a drop
+        assert built == [1, 1] and stalled.dropped == 2 and reading.dropped == 1
+        assert server.dropped_total() == 3
+    finally:
+        server.viewers.clear()
+        server.close()
+
+
+def test_facegraph_preview_serves_the_page_of_a_graph_until_ctrl_c(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    graph = tmp_path / "sine.yaml"
+    graph.write_text("version: 1\nmode: live\nnodes:\n"
+                     "  - {id: src, type: source.sine, config: {names: [jawOpen], fps: 30}}\n"
+                     "  - {id: out, type: sink.null, inputs: {in: src.weights}}\n")
+    exe = Path(sys.executable).with_name("facegraph")
+    proc = subprocess.Popen([str(exe), "preview", str(graph)], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        url = None
+        while url is None and time.monotonic() < deadline:
+            line = proc.stderr.readline()
+            assert line, "facegraph preview ended without printing the URL"
+            if "preview at http://127.0.0.1:" in line:
+                url = line.rsplit(" ", 1)[1].strip()
+        port = int(url.rsplit(":", 1)[1].strip("/"))
+        assert get(port)[0] == 200
+        with connect(f"ws://127.0.0.1:{port}/ws", origin=f"http://127.0.0.1:{port}", open_timeout=10) as ws:
+            assert json.loads(ws.recv(timeout=10))["inputs"] == ["weights"]   # wired to src.weights
+            assert messages_until(ws, "state")["names"] == ["jawOpen"]
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 130
+    finally:
+        if proc.poll() is None:
+            proc.kill()
