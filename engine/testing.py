@@ -230,7 +230,7 @@ class Running:
         policy = "block" if capacity is not None else None
         graph, received = _graph_with_taps(nodes, [tap] if tap else [], mode, extra_types, policy, capacity, ms)
         self.runtime = Runtime(graph)
-        self.packets = next(iter(received.values()))
+        self.packets = next(iter(received.values()), [])   # no tap: a graph watched some other way
         self.result = None
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
@@ -252,6 +252,12 @@ class Running:
         self.thread.join(10)
         assert not self.thread.is_alive(), "the graph did not stop within 10 s"
         return self.result
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
 
 
 def open_node(node_cls: type[Node], config: Mapping[str, Any] | None = None, mode: str = "offline",

@@ -4,19 +4,15 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
-import threading
 import time
 from typing import ClassVar
 
 import numpy as np
 import pytest
 
-from facegraph.engine import Field, Output, Schema, Source
+from facegraph.engine import Field, Output, Schema, Source, testing
 from facegraph.engine.face_values import Expression, FaceExpression
-from facegraph.engine.graph import build_graph
 from facegraph.engine.ports import EXPRESSION, FRAME, WEIGHTS
-from facegraph.engine.runtime import Runtime
 from facegraph.engine.values import Weights
 
 CHROMIUM = os.environ.get("FACEGRAPH_CHROMIUM", "/usr/bin/chromium")
@@ -64,35 +60,16 @@ class Steered(Source):
             n += 1
 
 
-class Running:
-    """A graph (dict spec) running in a thread; `node(id)` is its instance, `url` the preview's page."""
+class Running(testing.Running):
+    """The harness's live graph (engine/testing.py) with the Steered source, once the preview's page is up."""
 
     def __init__(self, spec: dict, preview: str = "pv"):
-        self.graph = build_graph(spec, extra_types=[Steered])
-        self.runtime = Runtime(self.graph)
-        self.result = None
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-        node = self.graph.nodes[preview]
+        super().__init__(spec, extra_types=[Steered])
+        node = self.runtime.graph.nodes[preview]
         wait_for(lambda: hasattr(node, "url") or not self.thread.is_alive(), "the preview never opened")
         assert self.thread.is_alive(), f"the graph stopped: {self.result and self.result.message}"
         self.url = node.url
         self.preview = node
-
-    def _run(self):
-        self.result = self.runtime.run()
-
-    def stop(self):
-        self.runtime.request_stop()
-        self.thread.join(15)
-        assert not self.thread.is_alive()
-        return self.result
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.stop()
 
 
 def wait_for(condition, message: str, timeout: float = 30.0) -> None:
@@ -101,12 +78,6 @@ def wait_for(condition, message: str, timeout: float = 30.0) -> None:
     while not condition():
         assert time.monotonic() < deadline, message
         time.sleep(0.02)
-
-
-def free_port(kind=socket.SOCK_DGRAM) -> int:
-    with socket.socket(socket.AF_INET, kind) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def browser_or_skip():

@@ -13,7 +13,8 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.plugins.preview_support import Running, Steered, browser_or_skip, free_port, wait_for
+from tests.plugins.preview_support import Running, Steered, browser_or_skip, wait_for
+from tests.support import free_port
 
 REPO = Path(__file__).resolve().parents[3]
 BACKGROUND = np.array([0x42, 0x3c, 0x3a])   # the 3D view's clear colour, BGR
