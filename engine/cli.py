@@ -131,8 +131,16 @@ def _cmd_describe(args) -> int:
     print("config:" if cls.config_schema.fields else "config: none")
     for name, field in cls.config_schema.fields.items():
         default = "required" if field.required else f"default {json.dumps(field.default)}"
-        print(f"  {name:<14} {field.type_label():<12} {default:<20} {field.doc}")
+        print(f"  {name:<14} {field.type_label():<12} {default:<20} {field.doc}{_bounds(field)}")
     return 0
+
+
+def _bounds(field) -> str:
+    """What validation enforces beyond the type, so a user can see it without the source."""
+    parts = [f"{label} {value}" for label, value in (("min", field.min), ("max", field.max)) if value is not None]
+    if field.choices:
+        parts.append("one of " + ", ".join(json.dumps(c) for c in field.choices))
+    return f" [{'; '.join(parts)}]" if parts else ""
 
 
 def main(argv: list[str] | None = None) -> int:

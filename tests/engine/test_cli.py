@@ -102,6 +102,7 @@ def test_describe_shows_ports_and_config(cli):
     assert code == 0
     assert "weights" in out and "Weights" in out
     assert "fps" in out and "default 30.0" in out and "as fast as downstream accepts" in out
+    assert "frames to emit; 0 = forever [min 0]" in out          # the bounds validation enforces
 
 
 def test_describe_unknown_type_suggests(cli):
