@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .commands import Command
@@ -43,6 +44,10 @@ def run(args: argparse.Namespace) -> int:
     if args.engine == "ray":
         from .ray_support import precheck
         precheck(args.address)   # a missing extra, an address where nothing answers: one line before any work
+    if args.report:   # checked now: the report is written after the last input
+        folder = os.path.dirname(os.path.abspath(args.report))
+        if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
+            raise FacegraphError(f"--report {args.report}: cannot write there (no such folder, or not writable)")
     plan = make_plan(args.graph, args.inputs, args.out, args.overrides)
     report = run_batch(plan, args.engine, args.workers, args.address, args.report, progress=not args.quiet,
                        stream=sys.stderr)

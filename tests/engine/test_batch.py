@@ -112,6 +112,8 @@ def test_two_file_sinks_name_outputs_by_node(clips, tmp_path, write_graph, cli):
     (lambda d, c: ["--inputs", str(c), "--out", d / "file.txt" / "o"],
      "--out {d}/file.txt/o: cannot write there: Not a directory"),
     (lambda d, c: ["--inputs", str(c), "--out", d / "o", "--workers", "0"], "--workers: expected at least 1, found 0"),
+    (lambda d, c: ["--inputs", str(c), "--out", d / "o", "--report", d / "nowhere" / "r.json"],
+     "--report {d}/nowhere/r.json: cannot write there (no such folder, or not writable)"),
     (lambda d, c: ["--inputs", str(c), "--out", d / "o", "--address", "auto"], "--address: only with --engine ray"),
 ])
 def test_bad_batch_arguments_are_one_line_before_any_work(clips, tmp_path, cli, make_args, message):
