@@ -74,8 +74,10 @@ class FileMapper(Mapper):
             mapping = self.load_file(self.config, path)
             old = self._state[0]
             if mapping.regressor != old.regressor:
-                raise MapperFileError(f"{path}: expects regressor '{mapping.regressor}', but this node is wired "
-                                      f"to '{old.regressor}'")
+                # the words graph validation uses for the same mistake at start-up (engine/graph.py)
+                raise MapperFileError(f"{path}: input 'expression': type mismatch: expected "
+                                      f"{EXPRESSION.of(mapping.regressor)}, found {EXPRESSION.of(old.regressor)} "
+                                      "(the stage 1 this node is wired after)")
             self._set(mapping)
         changed = "" if mapping.output_names == old.output_names else f", outputs now {len(mapping.output_names)} names"
         return f"now mapping with {path} ({mapping.backend}{changed})"

@@ -79,8 +79,8 @@ def test_swap_good_file_then_refuse_bad_ones(models):
     bad = send(port, "/facegraph/mapper/rig/load", str(models["broken"]))
     assert bad.address == "/facegraph/mapper/rig/error" and "not a readable ONNX model" in bad.params[0]
     wrong = send(port, "/facegraph/mapper/rig/load", str(models["other"]))
-    assert "expects regressor 'deep3d.bfm09_expression64'" in wrong.params[0]
-    assert "'mediapipe.blendshapes52'" in wrong.params[0]
+    assert ("type mismatch: expected Expression[deep3d.bfm09_expression64], found "
+            "Expression[mediapipe.blendshapes52]") in wrong.params[0]
     unknown = send(port, "/facegraph/mapper/nobody/load", "x")
     assert unknown.address == "/facegraph/mapper/rig/error" and "unknown address" in unknown.params[0]
     settled = len(got)

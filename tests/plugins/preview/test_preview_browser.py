@@ -182,8 +182,8 @@ def test_the_mapper_menu_swaps_mappers_and_refuses_one_that_does_not_fit(page, t
     assert code == 1 and err.count("\n") == 1
     assert err.strip().endswith(f"config 'path': {broken}: missing 'matrix'")
     assert refused == f"kept the running mapper: {broken}: missing 'matrix'"
-    assert mismatch == (f"kept the running mapper: {other}: expects regressor 'another.set', but this node is "
-                        "wired to 'test.set'")
+    assert mismatch == (f"kept the running mapper: {other}: input 'expression': type mismatch: expected "
+                        "Expression[another.set], found Expression[test.set] (the stage 1 this node is wired after)")
 
 
 def test_a_sine_graphs_bars_equal_its_packets(page):
