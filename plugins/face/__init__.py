@@ -3,7 +3,7 @@
 A numpy + OpenCV + LiteRT re-implementation of MediaPipe's FaceLandmarker task graph
 (the constants and their MediaPipe source files are in each module). The pure helpers
 (anchors, crops, nms, geometry, pose, bundle) know nothing about the engine; the node
-modules (detector, facemesh, blendshapes, deep3d, tddfa) wrap them.
+modules (detector_blazeface, landmarks_facemesh, regressor_*) wrap them.
 """
 
 from facegraph.engine.hookspecs import hookimpl

@@ -20,6 +20,7 @@ import numpy as np
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
 from facegraph.engine.ports import EXPRESSION, FRAME, LANDMARKS, WEIGHTS
+from facegraph.plugins.net.latest_slot import LatestSlot
 from facegraph.plugins.rigs.rig import RigError, load_rig
 
 from . import controls
@@ -114,10 +115,7 @@ class PreviewSink(Sink):
             rig = load_rig_asset(cfg.rig) if cfg.rig else None
         except RigError as exc:
             raise NodeError(f"config 'rig': {exc}") from None
-        self._pending: dict | None = None
-        self._idle = False   # the publisher waits for a packet (process() notifies only then)
-        self._cond = threading.Condition()
-        self._stop = threading.Event()
+        self._slot = LatestSlot()   # newer packets replace one the publisher has not taken, silently
         self._loading = threading.Lock()
         self.arrivals = 0
         self.fps = 0.0
@@ -136,40 +134,23 @@ class PreviewSink(Sink):
 
     # --- graph thread -------------------------------------------------------------------------
     def process(self, packets):
-        with self._cond:
-            self._pending = packets
+        with self._slot.lock:
+            self._slot.put(packets)
             self.arrivals += 1
-            if self._idle:   # wake the publisher only when it waits for a packet, not while it paces
-                self._cond.notify()
 
     # --- publisher thread ---------------------------------------------------------------------
-    def _take(self, not_before: float) -> dict | None:
-        with self._cond:
-            while not self._stop.is_set():
-                now = time.monotonic()
-                if now < not_before:
-                    self._idle = False
-                    self._cond.wait(not_before - now)   # pacing: new packets replace the pending one silently
-                    continue
-                if self._pending is not None:
-                    packets, self._pending = self._pending, None
-                    return packets
-                self._idle = True
-                self._cond.wait(0.25)
-        return None
-
     def _publish(self) -> None:
         interval, jpeg_interval = 1.0 / self.config.rate, 1.0 / self.config.jpeg_fps if self.config.jpeg_fps else 0
         next_state = next_jpeg = 0.0
         fps_start, fps_count = time.monotonic(), 0
         while True:
-            packets = self._take(next_state)
+            packets = self._slot.take(next_state)
             if packets is None:
                 return
             now = time.monotonic()
             next_state = now + interval
             if now - fps_start >= 1.0:
-                with self._cond:
+                with self._slot.lock:
                     arrivals = self.arrivals
                 self.fps, fps_start, fps_count = (arrivals - fps_count) / (now - fps_start), now, arrivals
             if not self.server.has_viewers():
@@ -264,9 +245,7 @@ class PreviewSink(Sink):
         thread = getattr(self, "_thread", None)
         if thread is None:
             return
-        self._stop.set()
-        with self._cond:
-            self._cond.notify_all()
+        self._slot.stop()
         thread.join(timeout=2.0)
         server = self.server
         server.close()

@@ -25,6 +25,7 @@ from pathlib import Path
 from facegraph.engine import ConfigError, Field, Input, Schema, Sink
 from facegraph.engine.ports import WEIGHTS
 from facegraph.engine.user_dirs import platform_dir
+from facegraph.plugins.net.latest_slot import LatestSlot
 from facegraph.plugins.net.vtubestudio_api import (REQUIRES_AUTHENTICATION, TOKEN_DENIED, Session, TokenStore,
                                                    VtsApiError, VtsAuthError, VtsUnavailable)
 
@@ -174,9 +175,8 @@ class VtubeStudioSink(Sink):
                                cfg.reply_timeout, cfg.approval_timeout, self.id)
         self.scores = ScoreReader()
         self.sent = self.dropped = self.reconnects = self.api_errors = 0
-        self._pending: dict | None = None
-        self._cond = threading.Condition()
-        self._stop = threading.Event()
+        self._slot = LatestSlot()       # its lock also guards `dropped`, counted on both threads
+        self._stop = threading.Event()  # also ends a reconnect backoff at once
         self._seen_errors: set[int] = set()
         self._down_since: float | None = None
         self._ever_connected = False
@@ -192,14 +192,9 @@ class VtubeStudioSink(Sink):
 
     def process(self, packets):
         data = self.frame_data(packets["weights"].value)
-        with self._cond:
-            if self.denied:
+        with self._slot.lock:
+            if self.denied or self._slot.put(data):   # denied: nothing goes out; else a replaced frame
                 self.dropped += 1
-                return
-            if self._pending is not None:
-                self.dropped += 1
-            self._pending = data
-            self._cond.notify()
 
     # --- helper thread ---------------------------------------------------------------------------
     def _went_down(self, exc: Exception, backoff: float) -> float:
@@ -223,19 +218,6 @@ class VtubeStudioSink(Sink):
             log.info("sink '%s': connected to VTube Studio at %s", self.id, self.url)
         self._down_since, self._ever_connected = None, True
 
-    def _take(self, not_before: float) -> dict | None:
-        """The newest frame once one is waiting and the rate allows; None when stopping."""
-        with self._cond:
-            while True:
-                now = time.monotonic()
-                stopping = self._stop.is_set()
-                if self._pending is not None and (now >= not_before or stopping):
-                    data, self._pending = self._pending, None  # closing: the last frame still goes out
-                    return data
-                if stopping:
-                    return None
-                self._cond.wait(max(0.001, not_before - now) if self._pending is not None else 0.25)
-
     def _run(self) -> None:
         backoff = 0.0
         interval = 1.0 / self.config.rate if self.config.rate else 0.0
@@ -256,7 +238,7 @@ class VtubeStudioSink(Sink):
                     self._discard_pending()
                     self._stop.wait(backoff)
                     continue
-            data = self._take(next_send)
+            data = self._slot.take(next_send, drain=True)   # closing: the last frame still goes out
             if data is None:
                 break
             next_send = time.monotonic() + interval
@@ -277,13 +259,12 @@ class VtubeStudioSink(Sink):
         self._discard_pending()
 
     def _drop(self) -> None:
-        with self._cond:  # process() counts under the same lock
+        with self._slot.lock:  # process() counts under the same lock
             self.dropped += 1
 
     def _discard_pending(self) -> None:
-        with self._cond:
-            if self._pending is not None:
-                self._pending = None
+        with self._slot.lock:
+            if self._slot.discard():
                 self.dropped += 1
 
     def _api_error(self, exc: VtsApiError) -> None:
@@ -306,8 +287,7 @@ class VtubeStudioSink(Sink):
         if thread is None:
             return
         self._stop.set()
-        with self._cond:
-            self._cond.notify_all()
+        self._slot.stop()
         thread.join(timeout=self.config.reply_timeout + 1.0)
         self.session.close()
         self._discard_pending()  # a frame the thread could not send (not connected) is a counted drop
