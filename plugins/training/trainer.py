@@ -230,7 +230,10 @@ class FittedMapper:
     val_mae: float
 
     def predict(self, x: np.ndarray) -> np.ndarray:
-        z = self.solve.solve(x) if self.solve is not None else x
+        return self.after_solve(self.solve.solve(x) if self.solve is not None else x)
+
+    def after_solve(self, z: np.ndarray) -> np.ndarray:
+        """The network's part, on what the solve gave (or the coefficients, without a solve)."""
         return np.clip(self.mlp.model.predict(z), 0, 1) if self.mlp is not None else z
 
 
@@ -258,7 +261,7 @@ def fit(data: DataSet, options: TrainOptions, names, threshold: float):
     else:
         val_mae = float(np.mean(np.abs(features[va] - data.weights[va])))
     fitted = FittedMapper(solve, result, time.monotonic() - started, val_mae)
-    pred = fitted.predict(data.features[te])
+    pred = fitted.after_solve(features[te])   # the test rows went through the solve above
     held_out = error_report(pred, data.weights[te], names, threshold, data.weights[tr].mean(0),
                             np.median(data.weights[tr], axis=0))
     if data.views is not None:
