@@ -17,7 +17,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     new.add_argument("name", metavar="NAME")
     add = actions.add_parser("add", help="store a peer's public key (from its `facegraph keys list`) as NAME")
     add.add_argument("name", metavar="NAME")
-    add.add_argument("public", metavar="PUBLIC_KEY")
+    # REMAINDER: a Z85 key may begin with '-', which argparse would otherwise take for an option
+    # (1 key in 85 that `keys new` makes)
+    add.add_argument("public", metavar="PUBLIC_KEY", nargs=argparse.REMAINDER)
     actions.add_parser("list", help="every stored key: name, public key, whether its secret is here")
 
 
@@ -29,7 +31,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"(public key; give it to the peer: facegraph keys add {args.name} '{public.decode()}'; "
               f"the secret stays in {keys.keys_dir()})")
     elif args.keys_command == "add":
-        keys.add_public(args.name, args.public)
+        if len(args.public) != 1:
+            raise keys.KeyStoreError(f"keys add {args.name}: expected one PUBLIC_KEY (40 characters of Z85, "
+                                     f"from the peer's `facegraph keys list`), found {len(args.public)} arguments")
+        keys.add_public(args.name, args.public[0])
         print(f"{args.name}: added to {keys.keys_dir()}")
     else:
         rows = keys.listing()

@@ -48,6 +48,11 @@ def test_keys_commands_make_list_and_add(cli, tmp_path, monkeypatch):
     assert code == 1 and err.strip() == f"facegraph: key 'studio' exists in {tmp_path / 'keys'}; refusing to replace it"
     code, _, err = cli("keys", "add", "x", "not-a-key")
     assert code == 1 and len(err.strip().splitlines()) == 1 and "40 characters of Z85" in err
+    code, _, err = cli("keys", "add", "y")
+    assert code == 1 and err.strip().endswith("expected one PUBLIC_KEY (40 characters of Z85, from the peer's "
+                                              "`facegraph keys list`), found 0 arguments")
+    dashed = "-" + public[1:]                      # a key may begin with '-' (Z85): not taken for an option
+    assert cli("keys", "add", "dash", dashed)[0] == 0 and keys.public_key("dash") == dashed.encode()
     code, _, err = cli("keys", "new", "../up")
     assert code == 1 and "no folders" in err
 
