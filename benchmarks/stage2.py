@@ -66,7 +66,7 @@ def summary(held: dict) -> dict:
 
 def data_options(args, **changes) -> DataOptions:
     return DataOptions(regressor="geometry", regressor_config={"scores": True}, workers=args.workers,
-                       progress=not args.quiet, **changes)
+                       progress=not args.quiet, mirror=args.mirror, **changes)
 
 
 def compare(rig, data: DataSet, options: TrainOptions) -> tuple[dict, dict]:
@@ -100,11 +100,14 @@ def main() -> int:
                         help="also a sparse data set of frontal renders only (rig train --no-augment)")
     parser.add_argument("--frontal-data", help="reuse a frontal data set saved by an earlier run")
     parser.add_argument("--save-frontal-data", help="save the frontal data set here")
+    parser.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=True,
+                        help="face mesh mirror averaging, as `rig train` (default on)")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args()
     rig = load_rig(args.rig)
     options = TrainOptions(progress=False)
-    out: dict = {"rig": rig.name, "machine": {"cpus": os.cpu_count(), "load_average_start": os.getloadavg()}}
+    out: dict = {"rig": rig.name, "mirror": args.mirror,
+                 "machine": {"cpus": os.cpu_count(), "load_average_start": os.getloadavg()}}
 
     if args.data:
         sparse = DataSet.load(args.data)

@@ -65,17 +65,23 @@ class Faces:
 
 @dataclass(frozen=True, slots=True)
 class FaceLandmarks:
-    """One face's landmarks: `points` (N, 3) in pixels, `presence` in [0, 1], `track_id`."""
+    """One face's landmarks: `points` (N, 3) in pixels, `presence` in [0, 1], `track_id`.
+
+    `mirrored`: the face mesh averaged its reading with that of the crop flipped left-right
+    (landmarks.facemesh `mirror: true`); a mapper trained on such readings says so.
+    """
 
     points: np.ndarray
     presence: float
     track_id: int = 0
+    mirrored: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "points", frozen_array(self.points, (3,), "points"))
 
     def to_json(self) -> dict:
-        return {"track_id": self.track_id, "presence": float(self.presence), "points": self.points.tolist()}
+        return {"track_id": self.track_id, "presence": float(self.presence), "mirrored": self.mirrored,
+                "points": self.points.tolist()}
 
 
 @dataclass(frozen=True, slots=True)

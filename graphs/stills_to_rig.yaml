@@ -16,6 +16,7 @@ nodes:
   - id: mesh
     type: landmarks.facemesh
     inputs: {frame: src.frame}
+    config: {mirror: true}            # read as the mapper's training renders were (its report's accuracy)
   - id: expr
     type: regressor.geometry
     inputs: {landmarks: mesh.landmarks}

@@ -17,7 +17,7 @@ nodes:
   - id: mesh
     type: landmarks.facemesh
     inputs: {frame: cam.frame}
-    config: {max_faces: 1}
+    config: {max_faces: 1, mirror: true}   # read as the mapper's training renders were
   - id: expr
     type: regressor.geometry          # aligned landmark offsets from your neutral (estimated, or captured)
     inputs: {landmarks: mesh.landmarks}

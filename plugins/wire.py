@@ -137,8 +137,8 @@ def encode_payload(value: Any, jpeg_quality: int = 0) -> tuple[str, Any]:
              "track_id": int(f.track_id)} for f in value.faces]}
     if isinstance(value, Landmarks):
         return "Landmarks", {"image_size": list(value.image_size), "faces": [
-            {"points": pack_array(f.points), "presence": float(f.presence), "track_id": int(f.track_id)}
-            for f in value.faces]}
+            {"points": pack_array(f.points), "presence": float(f.presence), "track_id": int(f.track_id),
+             "mirrored": bool(f.mirrored)} for f in value.faces]}
     if isinstance(value, Expression):
         return "Expression", {
             "regressor": value.regressor,
@@ -196,7 +196,8 @@ def decode_payload(type_name: str, payload: Any) -> Any:
                                     int(f["track_id"])) for f in payload["faces"]), _size(payload["image_size"]))
         if type_name == "Landmarks":
             return Landmarks(tuple(FaceLandmarks(unpack_array(f["points"]), float(f["presence"]),
-                                                 int(f["track_id"])) for f in payload["faces"]),
+                                                 int(f["track_id"]), bool(f.get("mirrored", False)))
+                                   for f in payload["faces"]),
                              _size(payload["image_size"]))
         if type_name == "Expression":
             faces = []

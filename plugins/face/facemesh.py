@@ -32,17 +32,33 @@ NUM_LANDMARKS = 478
 
 
 class FaceMesh:
-    """Runs the landmark model on one ROI: `(points normalised (478, 3) float64, presence)`."""
+    """Runs the landmark model on one ROI: `(points normalised (478, 3) float64, presence)`.
 
-    def __init__(self, model: Model):
+    With `mirror` the crop is also read flipped left-right and the two readings are averaged
+    (mirror.py): about twice the model's time for a steadier reading of each frame.
+    """
+
+    def __init__(self, model: Model, mirror: bool = False, mirror_index: np.ndarray | None = None):
         self.model = model
+        self.mirror = mirror
+        if mirror and mirror_index is None:
+            from .mirror import mirror_index as canonical_pairs
+
+            mirror_index = canonical_pairs()
+        self.mirror_index = mirror_index
 
     def __call__(self, frame: np.ndarray, roi: NormRect) -> tuple[np.ndarray, float]:
         h, w = frame.shape[:2]
         tensor, _ = image_to_tensor(frame, roi.to_pixels(w, h), INPUT_SIZE, (0.0, 1.0),
                                     letterbox=False, border_zero=False)
         outputs = self.model.run(tensor)
-        raw = outputs[0].reshape(NUM_LANDMARKS, 3).astype(np.float64) / INPUT_SIZE
+        raw = outputs[0].reshape(NUM_LANDMARKS, 3).astype(np.float64)
+        if self.mirror:
+            flipped = self.model.run(np.ascontiguousarray(tensor[:, :, ::-1]))
+            back = flipped[0].reshape(NUM_LANDMARKS, 3).astype(np.float64)[self.mirror_index]
+            back[:, 0] = INPUT_SIZE - back[:, 0]   # the crop spans [0, 256): x -> 256 - x
+            raw = (raw + back) / 2
+        raw /= INPUT_SIZE
         logit = float(np.ravel(outputs[1])[0])
         presence = 1.0 / (1.0 + math.exp(-min(max(logit, -80.0), 80.0)))
         return project_from_roi(raw, roi, w, h), presence

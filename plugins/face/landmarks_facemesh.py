@@ -58,6 +58,8 @@ class FaceMeshNode(Node):
         min_presence=Field(float, 0.5, "a face whose presence drops below this is lost", min=0, max=1),
         smoothing=Field(bool, True, "MediaPipe's One-Euro landmark smoothing while tracking (uses packet t)"),
         running_mode=running_mode_field(),
+        mirror=Field(bool, False, "also read each face flipped left-right and average the two readings: "
+                                  "steadier landmarks for twice the model's time (what `rig train` trains on)"),
         min_score=Field(float, 0.5, "detection confidence of the built-in detector (faces unconnected)",
                         min=0, max=1),
         threads=threads_field(),
@@ -69,7 +71,7 @@ class FaceMeshNode(Node):
         super().open(ctx)
         c = self.config
         video = resolve_running_mode(c, ctx) == "video"
-        self.tracker = FaceTracker(FaceMesh(bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend)),
+        self.tracker = FaceTracker(FaceMesh(bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend), c.mirror),
                                    c.max_faces, c.min_presence, c.tracking and video, smoothing=c.smoothing and video)
         # loaded here, not on the first frame, so a live graph's first frame is not late
         self._detector = None if "faces" in ctx.connected else BlazeFace(
@@ -91,4 +93,6 @@ class FaceMeshNode(Node):
 
         faces = self.tracker.step(frame, detect, packet.t)
         scale = np.array([w, h, w], np.float64)
-        return Landmarks(tuple(FaceLandmarks(f.points * scale, f.presence, f.track_id) for f in faces), (w, h))
+        mirrored = self.config.mirror
+        return Landmarks(tuple(FaceLandmarks(f.points * scale, f.presence, f.track_id, mirrored) for f in faces),
+                         (w, h))

@@ -44,9 +44,10 @@ class FaceLandmarker:
 
     def __init__(self, model: str = "", threads: int = 1, max_faces: int = 1, tracking: bool = True,
                  min_score: float = 0.5, min_presence: float = 0.5, blendshapes: bool = True, pose: bool = True,
-                 smoothing: bool = True, backend: str = "auto", regressor: Regressor | None = None):
+                 smoothing: bool = True, backend: str = "auto", regressor: Regressor | None = None,
+                 mirror: bool = False):
         self.detector = BlazeFace(bundle.load(model, bundle.DETECTOR, threads, backend), min_score, max_faces=max_faces)
-        self.tracker = FaceTracker(FaceMesh(bundle.load(model, bundle.LANDMARKS, threads, backend)), max_faces,
+        self.tracker = FaceTracker(FaceMesh(bundle.load(model, bundle.LANDMARKS, threads, backend), mirror), max_faces,
                                    min_presence, tracking, smoothing=smoothing)
         self.blendshapes = Blendshapes(bundle.load(model, bundle.BLENDSHAPES, threads, backend)) if blendshapes else None
         self.pose = PoseSolver(parse_canonical_face(bundle.member(model, bundle.GEOMETRY))) if pose else None
@@ -69,7 +70,8 @@ class FaceLandmarker:
                 matrix = self.pose.matrix(face.points, w, h)
             expression = None
             if self.regressor is not None:   # it reads pixel landmarks, as its node gets them
-                landmarks = FaceLandmarks(face.points * (w, h, w), face.presence, face.track_id)
+                landmarks = FaceLandmarks(face.points * (w, h, w), face.presence, face.track_id,
+                                          self.tracker.mesh.mirror)
                 expression = self.regressor.run(FaceInput(frame, landmarks, None, (w, h)))
             out.append(FaceResult(face.track_id, face.points, face.presence, scores, matrix, expression))
         return out

@@ -11,7 +11,8 @@ The neutral reference, in order of precedence:
    OSC message to `osc_address` at `osc_host:osc_port`), saved by `calibration` name in the
    calibration store and loaded from it on the next run;
 2. `image`: the face in `neutral_image` (e.g. the rig's neutral render, to score a mapper on
-   renders of the rig: `facegraph rig render RIG -o neutral.png`);
+   renders of the rig: `facegraph rig render RIG -o neutral.png`), read as the incoming landmarks
+   were (with the face mesh's mirror averaging when they are `mirrored`);
 3. `estimated` (video mode, `estimate: true`): the per-coordinate median of the faces of the
    last 600 frames (one in four), used once 29 were seen: the performer's resting face, with no
    capture;
@@ -106,6 +107,7 @@ class GeometryRegressor(Regressor):
         self._names = self.names_for(c)   # once: a frame's FaceExpression shares this tuple
         self.generic = CanonicalFrame(generic_neutral(c.model))
         self.fixed: tuple[str, CanonicalFrame] | None = None
+        self._image_mirrored: CanonicalFrame | None = None   # neutral_image read with mirror averaging
         self.estimates: dict[int, tuple[NeutralEstimate, CanonicalFrame | None]] = {}
         self.capturing: list[np.ndarray] | None = [] if c.capture else None
         self.folder = store.calibrations_dir(c.dir)
@@ -131,6 +133,12 @@ class GeometryRegressor(Regressor):
             log.info("%s: neutral reference: %s", self.label, self.fixed[0] if self.fixed else
                      ("generic until 29 faces are seen, then estimated" if self._estimating() else "generic"))
 
+    def _mirrored_image_neutral(self) -> CanonicalFrame:
+        if self._image_mirrored is None:
+            self._image_mirrored = CanonicalFrame(neutral_from_image(self.config.neutral_image, self.config.model,
+                                                                     mirror=True))
+        return self._image_mirrored
+
     def _estimating(self) -> bool:
         return self.config.estimate and self.mode == VIDEO
 
@@ -150,8 +158,10 @@ class GeometryRegressor(Regressor):
         """The rig's neutral render as the reference (training data, `rig eval`)."""
         self.fixed = ("rig", CanonicalFrame(face.landmarks.points))
 
-    def reference(self, track_id: int) -> tuple[str, CanonicalFrame]:
+    def reference(self, track_id: int, mirrored: bool = False) -> tuple[str, CanonicalFrame]:
         if self.fixed is not None:
+            if self.fixed[0] == "image" and mirrored:   # the neutral image read as these landmarks were
+                return "image", self._mirrored_image_neutral()
             return self.fixed
         if self._estimating() and track_id in self.estimates:
             frame = self.estimates[track_id][1]
@@ -166,11 +176,11 @@ class GeometryRegressor(Regressor):
             log.info("%s: capturing the neutral face: hold still for %d frames", self.label, self.config.frames)
         if self.capturing is not None or (self.fixed is None and self._estimating()):
             self._observe(face.track_id, self.generic.align(points)[0])
-        label, reference = self.reference(face.track_id)
+        label, reference = self.reference(face.track_id, face.landmarks.mirrored)
         values = (reference.offsets(points) * PERCENT).reshape(-1)
         if self.scores is not None:
             values = np.concatenate([values, self.scores.scores(points)])
-        meta = {"neutral": label}
+        meta = {"neutral": label, "mirrored": face.landmarks.mirrored}
         pose = None
         if self.pose is not None:
             pose, extra = self.pose(points, face.image_size)
@@ -215,8 +225,9 @@ class GeometryRegressor(Regressor):
             self.trigger.close()
 
 
-def neutral_from_image(path: str, model: str = "") -> np.ndarray:
-    """(478, 3) pixel landmarks of the face in an image file (IMAGE mode); ValueError when unreadable or faceless."""
+def neutral_from_image(path: str, model: str = "", mirror: bool = False) -> np.ndarray:
+    """(478, 3) pixel landmarks of the face in an image file (IMAGE mode, `mirror` averaging as the face
+    mesh node's); ValueError when unreadable or faceless."""
     from facegraph.plugins.sources.image import read_image
 
     from .pipeline import FaceLandmarker
@@ -224,7 +235,8 @@ def neutral_from_image(path: str, model: str = "") -> np.ndarray:
     image = read_image(path) if path else None
     if image is None:
         raise ValueError(f"cannot read an image from {path!r}")
-    faces = FaceLandmarker(model, threads=1, tracking=False, blendshapes=False, pose=False).process(image)
+    faces = FaceLandmarker(model, threads=1, tracking=False, blendshapes=False, pose=False,
+                           mirror=mirror).process(image)
     if not faces:
         raise ValueError(f"{path}: no face found in the neutral image")
     h, w = image.shape[:2]

@@ -8,6 +8,7 @@ file's regressor: wiring it to another regressor fails validation naming both. W
 
 from __future__ import annotations
 
+import logging
 import threading
 from functools import partial
 
@@ -20,6 +21,8 @@ from facegraph.engine.ports import EXPRESSION
 from .base import Mapper, column_index
 from .control import ControlServer
 from .files import MapperFile, MapperFileError
+
+log = logging.getLogger("facegraph")
 
 CONTROL_SCHEMA = Schema(   # the live-swap fields every file mapper ends with: `Schema(...) | CONTROL_SCHEMA`
     control_port=Field(int, 0, "local OSC port for live mapper swaps (0 = off)", min=0, max=65535),
@@ -97,11 +100,22 @@ class FileMapper(Mapper):
     def _map_with(self, mapping: MapperFile, columns: dict, face) -> np.ndarray:
         if face.names not in columns:  # remember the column order per incoming name tuple
             columns[face.names] = column_index(mapping.input_names, face.names, f"node '{self.id}'")
+            self._check_reading(mapping, face)
         idx = columns[face.names]
         values = mapping.run(face.values if idx is None else face.values[idx])
         if not np.all(np.isfinite(values)):
             raise ValueError(f"node '{self.id}': the mapper produced NaN/inf (input has non-finite values?)")
         return values
+
+    def _check_reading(self, mapping: MapperFile, face) -> None:
+        """Warn once when the landmarks are read otherwise than the mapper's training renders were."""
+        mirrored = face.meta.get("mirrored") if face.meta else None
+        if mapping.trained_mirror is None or mirrored is None or bool(mirrored) == mapping.trained_mirror:
+            return
+        log.warning("node '%s': %s was trained on face mesh readings %s mirror averaging, but this graph's "
+                    "landmarks.facemesh has mirror: %s; set mirror: %s there for the accuracy its report gives",
+                    self.id, mapping.path, "with" if mapping.trained_mirror else "without",
+                    "true" if mirrored else "false", "true" if mapping.trained_mirror else "false")
 
     def close(self):
         if getattr(self, "control", None) is not None:

@@ -48,6 +48,9 @@ class MapperFile:
     regressor: str
     run: Callable[[np.ndarray], np.ndarray]
     backend: str
+    # metadata 'mirror' of a `rig train` file: whether its training renders were read with the face
+    # mesh's mirror averaging (landmarks.facemesh `mirror`); None when the file does not say
+    trained_mirror: bool | None = None
 
 
 def _names(raw, path: str, key: str) -> tuple[str, ...]:
@@ -187,7 +190,8 @@ def load_onnx_mapper(path: str | Path, backend: str = "auto") -> MapperFile:
     probe = run(np.zeros(len(inputs), np.float32))
     if probe.shape != (len(outputs),):
         raise MapperFileError(f"{path}: the model produces {probe.shape}, expected ({len(outputs)},)")
-    return MapperFile(path, inputs, outputs, meta["regressor"], run, chosen)
+    mirror = {"true": True, "false": False}.get(meta.get("mirror", ""))
+    return MapperFile(path, inputs, outputs, meta["regressor"], run, chosen, mirror)
 
 
 def load_linear(path: str | Path, clamp: bool = True) -> MapperFile:

@@ -106,6 +106,10 @@ def train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-augment", action="store_true",
                         help="render every sample frontal (default: 3 in 4 samples get a random head turn, "
                              "framing, light and background)")
+    parser.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=True,
+                        help="the face mesh also reads each render flipped left-right and averages (default; "
+                             "graphs then set landmarks.facemesh mirror: true); --no-mirror: one reading, "
+                             "about 1.6x faster renders + stage 1")
     parser.add_argument("--out", required=True, metavar="MAPPER.onnx", help="ONNX file to write")
     parser.add_argument("--report", metavar="REPORT.json", help="report file (default: report.json next to --out)")
     parser.add_argument("--save-data", metavar="DATA.npz", help="also save the data set (for ablations, retraining)")
@@ -129,6 +133,9 @@ def eval_arguments(parser: argparse.ArgumentParser) -> None:
     _data_arguments(parser, 1000, 1_000_003)
     parser.add_argument("--augment", action="store_true",
                         help="random camera conditions per sample, as training draws them (default: frontal)")
+    parser.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=None,
+                        help="read the renders with the face mesh's mirror averaging, or not (default: as the "
+                             "mapper's training renders were read, from its metadata)")
     parser.add_argument("--neutral", choices=("rig", "generic"), default="rig",
                         help="regressor.geometry's reference: rig (default), the rig's neutral render as in "
                              "training; generic: the generic face a still gets with no reference (its cost)")
@@ -180,7 +187,7 @@ def train(args: argparse.Namespace) -> int:
     _check(args)
     rig = load_rig(args.rig)
     options = TrainOptions(**_common(args), augment=not args.no_augment, out=args.out, report=args.report, data=args.data,
-                           save_data=args.save_data, mapper=args.mapper, hidden=args.hidden, activation=args.activation,
+                           save_data=args.save_data, mapper=args.mapper, mirror=args.mirror, hidden=args.hidden, activation=args.activation,
                            clamp=not args.no_clamp, clamp_gradient=args.clamp_gradient, epochs=args.epochs,
                            patience=args.patience, learning_rate=args.learning_rate, batch_size=args.batch_size)
     report = train_rig(rig, options)
@@ -198,7 +205,7 @@ def evaluate(args: argparse.Namespace) -> int:
     _check(args)
     rig = load_rig(args.rig)
     report = run_eval(rig, args.mapper, EvalOptions(**_common(args), augment=args.augment, view=view_from_args(args),
-                                                    neutral=args.neutral, json=args.json))
+                                                    neutral=args.neutral, mirror=args.mirror, json=args.json))
     json.dump({k: v for k, v in report.items()}, sys.stdout, indent=1)
     print()
     print(_summary(report), file=sys.stderr)

@@ -86,11 +86,12 @@ def landmark_pixels(rig, renderer, weights: np.ndarray) -> np.ndarray:
 _worker: dict = {}
 
 
-def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str = "rig") -> None:
+def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str = "rig",
+                 mirror: bool = False) -> None:
     """Build this worker's renderer and stage 1. A failure is kept and raised by the first task:
     a Pool replaces a worker whose initializer raises, forever, so raising here would hang."""
     try:
-        _build_worker(rig_path, size, info, model, neutral)
+        _build_worker(rig_path, size, info, model, neutral, mirror)
     except Exception as exc:  # any failure: the parent re-raises it from the first chunk
         _worker.clear()
         # as a plain FacegraphError: it must survive pickling back to the parent (ConfigError's does not)
@@ -98,14 +99,14 @@ def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral
         _worker["error"] = FacegraphError(message)
 
 
-def _build_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str) -> None:
+def _build_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str, mirror: bool) -> None:
     from facegraph.plugins.rigs.render import Renderer
     from facegraph.plugins.rigs.rig import load_rig
 
     _worker.pop("error", None)
     rig = load_rig(rig_path)
     renderer = Renderer.for_rig(rig, size)
-    stage1 = Stage1(info, model)
+    stage1 = Stage1(info, model, mirror)
     if stage1.takes_neutral and neutral == "rig":
         stage1.use_neutral(renderer.render(np.zeros(len(rig.names), np.float32)))  # the rig's own neutral
     _worker["renderer"], _worker["stage1"] = renderer, stage1
@@ -128,7 +129,7 @@ def _render_chunk(task: tuple[int, np.ndarray, list | None]) -> tuple[int, np.nd
 def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "builtin", size: int = 256,
                    workers: int = 2, model: str = "", progress: Callable[[int], None] | None = None,
                    maya=None, views: list | None = None, neutral: str = "rig", engine: str = "local",
-                   address: str | None = None) -> Features:
+                   address: str | None = None, mirror: bool = False) -> Features:
     """Stage-1 coefficients for every weight row; `progress(done)` is called as samples finish.
 
     `maya` (route maya) is a MayaRenderer (maya_render.py), already connected. `views` (route
@@ -136,7 +137,8 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
     `neutral` (regressors that read offsets from a neutral face): "rig", the rig's neutral render
     (training), or "generic", the regressor's own fallback (what a still with no reference gets).
     `engine` "ray" (route builtin): `workers` Ray actors at `address` instead of the process pool,
-    the same rows (ray_pool.py).
+    the same rows (ray_pool.py). `mirror`: the face mesh also reads each crop flipped and averages
+    (facemesh.py), as landmarks.facemesh with `mirror: true`.
     """
     if neutral not in ("rig", "generic"):
         raise FacegraphError(f"--neutral: expected rig or generic, found {neutral!r}")
@@ -159,19 +161,20 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
     if route == "builtin" and engine == "ray":
         from .ray_pool import ray_features
 
-        features, found = ray_features(rig, weights, info, size, workers, model, views, neutral, address, report)
+        features, found = ray_features(rig, weights, info, size, workers, model, views, neutral, address, report,
+                                       mirror)
     elif route == "builtin" and workers > 1 and n > CHUNK:
         tasks = [(s, weights[s:s + CHUNK], views[s:s + CHUNK] if views else None) for s in range(0, n, CHUNK)]
         # spawn, not fork: the parent may hold threads (a test runner, onnxruntime) that fork would copy mid-lock.
         context = multiprocessing.get_context("spawn")
-        with context.Pool(workers, _init_worker, (str(rig.path), size, info, model, neutral)) as pool:
+        with context.Pool(workers, _init_worker, (str(rig.path), size, info, model, neutral, mirror)) as pool:
             done = 0
             for start, out, ok in pool.imap_unordered(_render_chunk, tasks):
                 features[start:start + len(out)], found[start:start + len(out)] = out, ok
                 done += len(out)
                 report(done)
     elif route == "builtin":
-        _init_worker(str(rig.path), size, info, model, neutral)
+        _init_worker(str(rig.path), size, info, model, neutral, mirror)
         for start in range(0, n, CHUNK):
             _, out, ok = _render_chunk((start, weights[start:start + CHUNK],
                                         views[start:start + CHUNK] if views else None))
@@ -180,7 +183,7 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
     else:
         from facegraph.plugins.rigs.render import Renderer
 
-        stage1 = Stage1(info, model)
+        stage1 = Stage1(info, model, mirror)
         if route == "geometric":
             check_geometric(rig)
             renderer = Renderer.for_rig(rig, size)

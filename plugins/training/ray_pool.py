@@ -63,7 +63,8 @@ class RenderActor:
     """One render worker on a Ray node: the shipped files unpacked, then dataset.py's worker state."""
 
     def __init__(self, rig_zip: bytes, rig_file: str, size: int, info: Stage1Info, model: tuple | None,
-                 store_model: bytes | None, files: dict, neutral: str):
+                 store_model: bytes | None, files: dict, neutral: str,
+                 mirror: bool = False):
         from facegraph.engine.batch_ray import install_shipped_model
 
         self.folder = Path(tempfile.mkdtemp(prefix="facegraph-ray-rig-"))
@@ -82,7 +83,7 @@ class RenderActor:
             path.write_bytes(data)
             config[key] = str(path)
         info = dataclasses.replace(info, config=config)
-        dataset._init_worker(str(self.folder / "rig" / rig_file), size, info, model_path, neutral)
+        dataset._init_worker(str(self.folder / "rig" / rig_file), size, info, model_path, neutral, mirror)
 
     def render(self, start: int, weights: np.ndarray, views: list | None):
         return dataset._render_chunk((start, weights, views))
@@ -102,7 +103,7 @@ def _model_bytes(model: str):
 
 def ray_features(rig, weights: np.ndarray, info: Stage1Info, size: int, workers: int, model: str,
                  views: list | None, neutral: str, address: str | None,
-                 report: Callable[[int], None]) -> tuple[np.ndarray, np.ndarray]:
+                 report: Callable[[int], None], mirror: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(features, found) for every weight row, rendered by `workers` Ray actors."""
     from facegraph.engine.ray_support import connect
 
@@ -124,7 +125,8 @@ def ray_features(rig, weights: np.ndarray, info: Stage1Info, size: int, workers:
         rig_ref, model_ref, files_ref = ray.put(rig_zip), ray.put(store_model), ray.put(files)
 
         def new_actor():
-            return actor_class.remote(rig_ref, rig_file, size, info, user_model, model_ref, files_ref, neutral)
+            return actor_class.remote(rig_ref, rig_file, size, info, user_model, model_ref, files_ref, neutral,
+                                      mirror)
 
         actors = [new_actor() for _ in range(workers)]
         chunks = [(s, weights[s:s + dataset.CHUNK], views[s:s + dataset.CHUNK] if views else None)

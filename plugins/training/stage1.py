@@ -69,20 +69,21 @@ def resolve(name: str, model: str = "", mean_std: str = "", **config) -> Stage1I
 class Stage1:
     """The frozen stage 1 on one thread: the face mesh in image mode, then the chosen regressor."""
 
-    def __init__(self, info: Stage1Info, model: str = ""):
+    def __init__(self, info: Stage1Info, model: str = "", mirror: bool = False):
         from facegraph.plugins.face.pipeline import FaceLandmarker
         from facegraph.engine.regressor import IMAGE
 
         cls = info.regressor_class()
         self.info = info
         self.needs = cls.needs
+        self.mirror = mirror
         self.tracker = FaceLandmarker(model, threads=1, tracking=False, pose=False, smoothing=False,
-                                      blendshapes=False)
+                                      blendshapes=False, mirror=mirror)
         self.regressor = cls(cls.config(**info.config), IMAGE)
 
     @classmethod
-    def create(cls, name: str = "blendshapes", model: str = "", **config) -> "Stage1":
-        return cls(resolve(name, **config), model)
+    def create(cls, name: str = "blendshapes", model: str = "", mirror: bool = False, **config) -> "Stage1":
+        return cls(resolve(name, **config), model, mirror)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -115,8 +116,8 @@ class Stage1:
         if not faces:
             return None
         points = faces[0].landmarks * np.array([w, h, w], np.float32)  # normalised -> pixels, as the node gets
-        return FaceInput(frame if "frame" in self.needs else None, FaceLandmarks(points, faces[0].presence), None,
-                         (w, h))
+        return FaceInput(frame if "frame" in self.needs else None,
+                         FaceLandmarks(points, faces[0].presence, mirrored=self.mirror), None, (w, h))
 
     def use_neutral(self, frame: np.ndarray) -> None:
         """The face in `frame` (the rig's neutral render) becomes the regressor's neutral reference."""
@@ -140,7 +141,7 @@ class Stage1:
         points = np.asarray(points_px, np.float32)
         if points.shape[1] == 2:
             points = np.hstack([points, np.zeros((len(points), 1), np.float32)])
-        return self._run(FaceInput(None, FaceLandmarks(points, 1.0), None, size))
+        return self._run(FaceInput(None, FaceLandmarks(points, 1.0, mirrored=self.mirror), None, size))
 
     def _run(self, face) -> np.ndarray | None:
         try:

@@ -12,6 +12,7 @@ the overall MAE alone flatters any model.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -60,6 +61,9 @@ class DataOptions:
     neutral: str = "rig"            # offsets' reference: the rig's neutral render, or "generic" (no reference)
     engine: str = "local"           # local: the process pool; ray: Ray actors (ray_pool.py), the same rows
     address: str | None = None      # engine ray: auto, HOST:PORT; None starts a local cluster
+    # the face mesh also reads each crop flipped and averages (landmarks.facemesh `mirror`): 7-10 % lower
+    # error at twice the model's time (docs/benchmarks.md); None (rig eval): as the mapper was trained
+    mirror: bool | None = True
 
 
 @dataclass
@@ -87,6 +91,7 @@ class TrainOptions(DataOptions):
 @dataclass
 class EvalOptions(DataOptions):
     samples: int = 1000
+    mirror: bool | None = None
     seed: int = 1_000_003           # not the training seed: fresh samples
     json: str | None = None
 
@@ -159,11 +164,11 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
     if maya is not None:
         with maya:
             feats = build_features(rig, sampled.weights, info, "maya", options.size, 1, options.model,
-                                   progress.update, maya)
+                                   progress.update, maya, mirror=bool(options.mirror))
     else:
         feats = build_features(rig, sampled.weights, info, options.renderer, options.size, options.workers,
                                options.model, progress.update, views=views, neutral=options.neutral,
-                               engine=options.engine, address=options.address)
+                               engine=options.engine, address=options.address, mirror=bool(options.mirror))
     progress.finish(f"{feats.dropped} without a face")
     keep = feats.found
     seconds = {"sample": round(sample_s, 3), "features": round(feats.seconds, 3),
@@ -173,7 +178,7 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
             "coefficients": list(info.names), "shapes": list(rig.names), "renderer": options.renderer,
             "size": options.size, "seed": options.seed, "workers": options.workers if options.renderer == "builtin" else 1,
             "regressor_config": info.config, "sampling": options.sampling, "neutral": options.neutral,
-            "engine": options.engine,
+            "engine": options.engine, "mirror": bool(options.mirror),
             "views": "augmented" if options.view is None and views else ("fixed" if views else "frontal")}
     view_rows = view_table(views)[keep] if views else None
     return DataSet(sampled.weights[keep], feats.features[keep], sampled.drawn, sampled.rejected, feats.dropped,
@@ -288,6 +293,8 @@ def train_rig(rig, options: TrainOptions) -> dict:
     t0 = time.monotonic()
     metadata = {"regressor": info.coefficient_set, "stage1": info.name, "rig": rig.name,
                 "renderer": data.meta.get("renderer", options.renderer), "mapper": options.mapper,
+                # how the face mesh read the training renders: graphs read the same way (landmarks.facemesh mirror)
+                "mirror": "true" if data.meta.get("mirror", False) else "false",
                 "test_mae": held_out["mae"], "producer": "facegraph rig train"}
     if result is not None:
         metadata.update(hidden=options.hidden, activation=options.activation, clamp=options.clamp)
@@ -297,6 +304,7 @@ def train_rig(rig, options: TrainOptions) -> dict:
     report = {
         "rig": rig.name, "rig_file": str(rig.path), "mapper": str(out), "regressor": info.name,
         "coefficient_set": info.coefficient_set, "renderer": data.meta.get("renderer"), "image_size": data.meta.get("size"),
+        "mirror": bool(data.meta.get("mirror", False)),
         "samples": {"requested": options.samples if not options.data else data.drawn - data.rejected,
                     "drawn": data.drawn, "rejected_by_rules": data.rejected,
                     "rejection_rate": round(data.rejected / data.drawn, 4) if data.drawn else 0.0,
@@ -344,10 +352,13 @@ def evaluate(rig, mapper_path: str, options: EvalOptions) -> dict:
         index = column_index(tuple(mapper.input_names), tuple(info.names), mapper_path)
     except ValueError as exc:
         raise FacegraphError(str(exc)) from None
+    if options.mirror is None:   # read the renders as the mapper's training renders were read
+        options = dataclasses.replace(options, mirror=mapper.trained_mirror is True)
     data = make_dataset(rig, options)
     features = data.features if index is None else data.features[:, index]
     pred = np.stack([mapper.run(row) for row in features]) if len(features) else np.zeros((0, len(rig.names)))
     report = {"rig": rig.name, "mapper": mapper_path, "renderer": options.renderer, "seed": options.seed,
+              "mirror": bool(options.mirror),
               "samples": {"requested": options.samples, "drawn": data.drawn, "rejected_by_rules": data.rejected,
                           "no_face_dropped": data.dropped, "used": int(len(features))},
               "seconds": data.seconds}

@@ -184,7 +184,7 @@ def test_maya_route_drives_the_command_port_and_matches_the_builtin_renderer(rig
     # Maya gets each weight as 6 significant digits (maya_port.number); the built-in renderer at those
     # weights gives the same images (PNG is lossless), so the same stage-1 data set.
     sent = np.array([[float(number(v)) for v in row] for row in builtin.weights], np.float32)
-    same = build_features(rig, sent, resolve("blendshapes"), "builtin", workers=1)
+    same = build_features(rig, sent, resolve("blendshapes"), "builtin", workers=1, mirror=True)   # as make_dataset
     np.testing.assert_array_equal(via_maya.features, same.features)
     assert messages[0] == "cmds.objExists('facs50_blendShape')"
     assert messages[1] == "(cmds.lookThru('front'),'fg:ok')[-1]" and cmds.cameras == ["front"]

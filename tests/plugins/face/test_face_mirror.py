@@ -1,0 +1,94 @@
+"""The face mesh's mirror averaging: the left-right pairing, flip equivariance, the flag on packets."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+
+from facegraph.engine.face_values import Expression, FaceExpression, FaceLandmarks, Landmarks
+from facegraph.engine.testing import run_graph, run_node, source
+from facegraph.plugins.face import bundle
+from facegraph.plugins.face.crops import NormRect
+from facegraph.plugins.face.facemesh import FaceMesh
+from facegraph.plugins.face.mirror import mirror_index
+from facegraph.plugins.face.regressor_geometry import SET_NAME
+from facegraph.plugins.wire import decode_payload, encode_payload
+from tests.plugins.face_support import model_ready, portrait
+from tests.support import FACS50
+
+
+@pytest.fixture(scope="module", autouse=True)
+def model():
+    return model_ready()
+
+
+def test_the_pairing_swaps_left_and_right_and_keeps_the_midline():
+    pairs = mirror_index()
+    assert (pairs[pairs] == np.arange(478)).all()
+    for left, right in ((33, 263), (133, 362), (61, 291), (468, 473), (234, 454)):   # eyes, mouth, iris, cheeks
+        assert pairs[left] == right and pairs[right] == left
+    for midline in (0, 1, 4, 10, 152, 168):   # lip, nose tip, forehead, chin, nose bridge
+        assert pairs[midline] == midline
+
+
+def flipped_reading(mesh: FaceMesh) -> tuple[np.ndarray, np.ndarray]:
+    """(reading of the portrait, reading of the mirrored portrait flipped back), normalised."""
+    image = np.ascontiguousarray(portrait())
+    roi = NormRect(0.42, 0.3, 0.5, 0.5, 0.1)
+    a, _ = mesh(image, roi)
+    b, _ = mesh(np.ascontiguousarray(image[:, ::-1]), NormRect(1 - 0.42, 0.3, 0.5, 0.5, -0.1))
+    b = b[mirror_index()]
+    b[:, 0] = 1 - b[:, 0]
+    return a, b
+
+
+def test_a_mirror_averaged_reading_of_a_flipped_image_is_the_flipped_reading():
+    """The model alone reads a face and its mirror image several pixels apart; averaging both makes the
+    reading equivariant to the flip, up to the crop's resampling."""
+    model = bundle.load("", bundle.LANDMARKS, 1, "auto")
+    plain = np.abs(np.subtract(*flipped_reading(FaceMesh(model))))[:, :2] * 512
+    mirrored = np.abs(np.subtract(*flipped_reading(FaceMesh(model, mirror=True))))[:, :2] * 512
+    assert plain.mean() > 1.0
+    assert mirrored.mean() < 0.3 and mirrored.max() < 1.0
+
+
+def test_the_node_flags_mirrored_landmarks_and_geometry_passes_it_on():
+    nodes = [source("src", [portrait()], "Frame"),
+             {"id": "mesh", "type": "landmarks.facemesh", "inputs": {"frame": "src.out"},
+              "config": {"mirror": True}},
+             {"id": "expr", "type": "regressor.geometry", "inputs": {"landmarks": "mesh.landmarks"}}]
+    run = run_graph(nodes, ["mesh.landmarks", "expr.expression"])
+    (landmarks,), (expression,) = run.at("mesh.landmarks"), run.at("expr.expression")
+    assert landmarks.faces[0].mirrored is True
+    assert expression.faces[0].meta["mirrored"] is True
+    plain = run_graph(nodes[:2] + [{**nodes[1], "id": "one", "config": {}}], ["one.landmarks"])
+    assert plain.at("one.landmarks")[0].faces[0].mirrored is False
+
+
+def test_the_flag_survives_the_wire():
+    value = Landmarks((FaceLandmarks(np.zeros((478, 3)), 0.9, 2, True),), (640, 480))
+    assert decode_payload(*encode_payload(value)).faces[0].mirrored is True
+    plain = Landmarks((FaceLandmarks(np.zeros((478, 3)), 0.9, 2),), (640, 480))
+    assert decode_payload(*encode_payload(plain)).faces[0].mirrored is False
+
+
+def expression(mirrored: bool) -> Expression:
+    from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES
+
+    face = FaceExpression(OFFSET_NAMES, np.zeros(len(OFFSET_NAMES), np.float32), meta={"mirrored": mirrored})
+    return Expression((face,), SET_NAME, (256, 256))
+
+
+def test_a_mapper_trained_on_mirrored_readings_warns_once_when_fed_plain_ones(caplog):
+    mapper = str(FACS50.parent / "mapper.onnx")
+    with caplog.at_level(logging.WARNING, logger="facegraph"):
+        run = run_node("mapper.mlp", {"model": mapper}, [expression(False)] * 3)
+    assert len(run.values) == 3
+    warnings = [r.getMessage() for r in caplog.records if "mirror" in r.getMessage()]
+    assert len(warnings) == 1 and "set mirror: true there" in warnings[0]
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="facegraph"):
+        run_node("mapper.mlp", {"model": mapper}, [expression(True)] * 2)
+    assert not [r for r in caplog.records if "mirror" in r.getMessage()]
