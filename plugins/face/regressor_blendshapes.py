@@ -56,6 +56,7 @@ class BlendshapesRegressor(Regressor):
             raise ValueError(f"expected 478 landmarks, found {points.shape[0]}")
         scores = self.model.scores(points)
         pose, meta = self.pose(points, face.image_size) if self.pose is not None else (None, {})
+        meta = {**meta, "mirrored": face.landmarks.mirrored}   # mapper.mlp checks it against its training reading
         return FaceExpression(NAMES, scores, pose, face.track_id, meta)
 
 
