@@ -34,18 +34,17 @@ NUM_LANDMARKS = 478
 class FaceMesh:
     """Runs the landmark model on one ROI: `(points normalised (478, 3) float64, presence)`.
 
-    With `mirror` the crop is also read flipped left-right and the two readings are averaged
-    (mirror.py): about twice the model's time for a steadier reading of each frame.
+    With `mirror_index` (mirror.py: the left-right partner of each point) the crop is also read
+    flipped and the two readings are averaged: about twice the model's time for a steadier reading.
     """
 
-    def __init__(self, model: Model, mirror: bool = False, mirror_index: np.ndarray | None = None):
+    def __init__(self, model: Model, mirror_index: np.ndarray | None = None):
         self.model = model
-        self.mirror = mirror
-        if mirror and mirror_index is None:
-            from .mirror import mirror_index as canonical_pairs
-
-            mirror_index = canonical_pairs()
         self.mirror_index = mirror_index
+
+    @property
+    def mirror(self) -> bool:
+        return self.mirror_index is not None
 
     def __call__(self, frame: np.ndarray, roi: NormRect) -> tuple[np.ndarray, float]:
         h, w = frame.shape[:2]

@@ -39,6 +39,7 @@ from .blazeface import BlazeFace, Detection
 from .common import LANDMARK_SET, backend_field, model_field, resolve_running_mode, running_mode_field, threads_field
 from .crops import check_frame
 from .facemesh import FaceMesh, FaceTracker
+from .mirror import mirror_index
 
 
 class FaceMeshNode(Node):
@@ -71,7 +72,8 @@ class FaceMeshNode(Node):
         super().open(ctx)
         c = self.config
         video = resolve_running_mode(c, ctx) == "video"
-        self.tracker = FaceTracker(FaceMesh(bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend), c.mirror),
+        pairs = mirror_index(c.model) if c.mirror else None
+        self.tracker = FaceTracker(FaceMesh(bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend), pairs),
                                    c.max_faces, c.min_presence, c.tracking and video, smoothing=c.smoothing and video)
         # loaded here, not on the first frame, so a live graph's first frame is not late
         self._detector = None if "faces" in ctx.connected else BlazeFace(

@@ -24,6 +24,7 @@ from .blazeface import BlazeFace
 from .blendshapes import Blendshapes
 from .crops import check_frame
 from .facemesh import FaceMesh, FaceTracker
+from .mirror import mirror_index
 from .geometry import parse_canonical_face
 from .pose import PoseSolver
 from facegraph.engine.regressor import FaceInput, Regressor
@@ -47,7 +48,8 @@ class FaceLandmarker:
                  smoothing: bool = True, backend: str = "auto", regressor: Regressor | None = None,
                  mirror: bool = False):
         self.detector = BlazeFace(bundle.load(model, bundle.DETECTOR, threads, backend), min_score, max_faces=max_faces)
-        self.tracker = FaceTracker(FaceMesh(bundle.load(model, bundle.LANDMARKS, threads, backend), mirror), max_faces,
+        pairs = mirror_index(model) if mirror else None
+        self.tracker = FaceTracker(FaceMesh(bundle.load(model, bundle.LANDMARKS, threads, backend), pairs), max_faces,
                                    min_presence, tracking, smoothing=smoothing)
         self.blendshapes = Blendshapes(bundle.load(model, bundle.BLENDSHAPES, threads, backend)) if blendshapes else None
         self.pose = PoseSolver(parse_canonical_face(bundle.member(model, bundle.GEOMETRY))) if pose else None

@@ -49,7 +49,7 @@ def test_a_mirror_averaged_reading_of_a_flipped_image_is_the_flipped_reading():
     reading equivariant to the flip, up to the crop's resampling."""
     model = bundle.load("", bundle.LANDMARKS, 1, "auto")
     plain = np.abs(np.subtract(*flipped_reading(FaceMesh(model))))[:, :2] * 512
-    mirrored = np.abs(np.subtract(*flipped_reading(FaceMesh(model, mirror=True))))[:, :2] * 512
+    mirrored = np.abs(np.subtract(*flipped_reading(FaceMesh(model, mirror_index()))))[:, :2] * 512
     assert plain.mean() > 1.0
     assert mirrored.mean() < 0.3 and mirrored.max() < 1.0
 
