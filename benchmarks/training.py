@@ -36,19 +36,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--regressor", default="geometry")
     parser.add_argument("--samples", type=int, default=1000)
     parser.add_argument("--train-epochs", type=int, default=20, help="epochs of the training-speed run")
+    parser.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=True,
+                        help="face mesh mirror averaging, as `rig train` reads its renders (default on)")
     args = parser.parse_args(argv)
     rig = load_rig(args.rig)
     info = resolve(args.regressor)
     weights = sample_weights(rig.names, rig.rules, args.samples, seed=11).weights
     views = sample_views(args.samples, 11)
-    out = {"rig": rig.name, "regressor": info.name, "samples": args.samples, "cpus": os.cpu_count(),
+    out = {"rig": rig.name, "regressor": info.name, "samples": args.samples, "mirror": args.mirror, "cpus": os.cpu_count(),
            "load_average_before": os.getloadavg()}
     routes = [("builtin_2_workers", "builtin", 2), ("builtin_1_process", "builtin", 1)]
     if rig.landmarks is not None and rig.landmarks.scheme == "mediapipe478":
         routes.append(("geometric", "geometric", 1))
     for name, route, workers in routes:
         feats = build_features(rig, weights, info, route, workers=workers,
-                               views=views if route == "builtin" else None)
+                               views=views if route == "builtin" else None, mirror=args.mirror)
         out[name] = {"samples_per_s": round(args.samples / feats.seconds, 1), "seconds": round(feats.seconds, 2),
                      "no_face": feats.dropped}
         print(f"{name}: {out[name]['samples_per_s']} samples/s", file=sys.stderr)
