@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from facegraph.engine import Field, Input, Node, Output, Schema
+from facegraph.engine import Field, Input, Node, NodeError, Output, Schema
 from facegraph.engine.face_values import FaceLandmarks, Landmarks
 from facegraph.engine.ports import FACES, FRAME, LANDMARKS
 
@@ -72,7 +72,10 @@ class FaceMeshNode(Node):
         super().open(ctx)
         c = self.config
         video = resolve_running_mode(c, ctx) == "video"
-        pairs = mirror_index(c.model) if c.mirror else None
+        try:
+            pairs = mirror_index(c.model) if c.mirror else None
+        except ValueError as exc:   # a bundle whose canonical face is not left-right symmetric
+            raise NodeError(f"config 'mirror': {exc}") from None
         self.tracker = FaceTracker(FaceMesh(bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend), pairs),
                                    c.max_faces, c.min_presence, c.tracking and video, smoothing=c.smoothing and video)
         # loaded here, not on the first frame, so a live graph's first frame is not late

@@ -92,3 +92,21 @@ def test_a_mapper_trained_on_mirrored_readings_warns_once_when_fed_plain_ones(ca
     with caplog.at_level(logging.WARNING, logger="facegraph"):
         run_node("mapper.mlp", {"model": mapper}, [expression(True)] * 2)
     assert not [r for r in caplog.records if "mirror" in r.getMessage()]
+
+
+def test_a_bundle_without_a_mirror_pairing_is_a_one_line_start_error(monkeypatch):
+    import facegraph.plugins.face.landmarks_facemesh as node_module
+
+    def asymmetric(model=""):
+        raise ValueError("the canonical face's mirror pairing is not one-to-one")
+
+    monkeypatch.setattr(node_module, "mirror_index", asymmetric)
+    nodes = [source("src", [portrait()], "Frame"),
+             {"id": "mesh", "type": "landmarks.facemesh", "inputs": {"frame": "src.out"}, "config": {"mirror": True}}]
+    from facegraph.engine.runtime import StartError
+
+    with pytest.raises(StartError) as raised:
+        run_graph(nodes, ["mesh.landmarks"])
+    message = str(raised.value)
+    assert message == ("<graph>: node 'mesh' (landmarks.facemesh): config 'mirror': the canonical face's mirror "
+                       "pairing is not one-to-one")
