@@ -39,14 +39,16 @@ from facegraph.plugins.face import bundle  # noqa: E402
 WARMUP = 5
 
 
-def worker(spec_path: str, threads: int, cpus: int | None, backend: str) -> dict:
+def worker(spec_path: str, threads: int, cpus: int | None, backend: str, mirror: bool = False) -> dict:
     """Our side, in a fresh process: latency of every frame and peak RSS."""
     if cpus:
         os.sched_setaffinity(0, set(range(cpus)))
     from facegraph.plugins.face.pipeline import FaceLandmarker
 
     spec = json.load(open(spec_path))
-    model = FaceLandmarker(threads=threads, tracking=True, backend=backend)
+    # --mirror: as landmarks.facemesh mirror: true, the flipped reading beside the other when there is a core for it
+    model = FaceLandmarker(threads=threads, tracking=True, backend=backend, mirror=mirror,
+                           mirror_beside=mirror and len(os.sched_getaffinity(0)) > 1)
     latencies, cpu, faces = [], [], 0
     for i, frame in enumerate(read_raw_frames(spec)):
         start, start_cpu = time.perf_counter(), time.process_time()
@@ -103,11 +105,13 @@ def main() -> None:
                         help="our inference runtime (auto: OpenVINO for the landmark model when installed)")
     parser.add_argument("--compare", default="", metavar="B1,B2",
                         help="time several of our backends in the same runs, e.g. auto,litert (first = 'ours')")
+    parser.add_argument("--mirror", action="store_true",
+                        help="our side with the face mesh's mirror averaging (landmarks.facemesh mirror: true)")
     parser.add_argument("--threads", type=int, default=1, help=argparse.SUPPRESS)
     parser.add_argument("--cpus", type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
-        print(json.dumps(worker(args.worker, args.threads, args.cpus or None, args.backend)))
+        print(json.dumps(worker(args.worker, args.threads, args.cpus or None, args.backend, args.mirror)))
         return
 
     args.compare = [b.strip() for b in (args.compare or args.backend).split(",") if b.strip()]
@@ -120,7 +124,7 @@ def main() -> None:
     task = str(models.ensure(models.DEFAULT_MODEL))
     mp_python = reference_python()
     sequence = list(inputs.sequence("mixed", args.frames, (640, 480)))
-    out: dict = {"benchmark": "tracking", "frames": len(sequence), "size": [640, 480], "warmup_frames": WARMUP,
+    out: dict = {"benchmark": "tracking", "mirror": args.mirror, "frames": len(sequence), "size": [640, 480], "warmup_frames": WARMUP,
                  "cpu_count": os.cpu_count(),
                  "load_average_at_start": [round(x, 2) for x in os.getloadavg()]}  # other work skews timings
     with tempfile.TemporaryDirectory(prefix="facegraph-tracking-") as tmp:
@@ -133,7 +137,8 @@ def main() -> None:
                 cpu_args = ["--cpus", str(cpus)] if cpus else []
                 for backend in args.compare:
                     ours_runs[backend].append(run_worker([sys.executable, __file__, "--worker", str(spec), "--backend",
-                                                          backend, "--threads", str(threads), *cpu_args]))
+                                                          backend, "--threads", str(threads), *cpu_args,
+                                                          *(["--mirror"] if args.mirror else [])]))
                 mp_runs.append(run_worker([mp_python, str(MP_WORKER), "timing", task, str(spec), *cpu_args]))
             theirs = min((side(r) for r in mp_runs), key=lambda s: s["median"])
             theirs["mediapipe"] = mp_runs[0]["mediapipe"]

@@ -36,24 +36,40 @@ class FaceMesh:
 
     With `mirror_index` (mirror.py: the left-right partner of each point) the crop is also read
     flipped and the two readings are averaged: about twice the model's time for a steadier reading.
+    Given `flipped_model` (a second instance: a Model is not re-entrant) the flipped reading runs
+    on a thread of its own while the other runs here, so the frame waits for one reading, not two;
+    `close()` ends that thread.
     """
 
-    def __init__(self, model: Model, mirror_index: np.ndarray | None = None):
+    def __init__(self, model: Model, mirror_index: np.ndarray | None = None, flipped_model: Model | None = None):
         self.model = model
         self.mirror_index = mirror_index
+        self.flipped_model = flipped_model if mirror_index is not None else None
+        self._beside = None
+        if self.flipped_model is not None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._beside = ThreadPoolExecutor(1, thread_name_prefix="facemesh-mirror")
 
     @property
     def mirror(self) -> bool:
         return self.mirror_index is not None
 
+    def close(self) -> None:
+        if self._beside is not None:
+            self._beside.shutdown(wait=True)
+            self._beside = None
+
     def __call__(self, frame: np.ndarray, roi: NormRect) -> tuple[np.ndarray, float]:
         h, w = frame.shape[:2]
         tensor, _ = image_to_tensor(frame, roi.to_pixels(w, h), INPUT_SIZE, (0.0, 1.0),
                                     letterbox=False, border_zero=False)
+        mirrored = np.ascontiguousarray(tensor[:, :, ::-1]) if self.mirror else None
+        pending = self._beside.submit(self.flipped_model.run, mirrored) if self._beside is not None else None
         outputs = self.model.run(tensor)
         raw = outputs[0].reshape(NUM_LANDMARKS, 3).astype(np.float64)
         if self.mirror:
-            flipped = self.model.run(np.ascontiguousarray(tensor[:, :, ::-1]))
+            flipped = pending.result() if pending is not None else self.model.run(mirrored)
             back = flipped[0].reshape(NUM_LANDMARKS, 3).astype(np.float64)[self.mirror_index]
             back[:, 0] = INPUT_SIZE - back[:, 0]   # the crop spans [0, 256): x -> 256 - x
             raw = (raw + back) / 2

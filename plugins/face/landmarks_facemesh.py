@@ -28,6 +28,8 @@ connected detector's id, or a new one.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from facegraph.engine import Field, Input, Node, NodeError, Output, Schema
@@ -76,7 +78,11 @@ class FaceMeshNode(Node):
             pairs = mirror_index(c.model) if c.mirror else None
         except ValueError as exc:   # a bundle whose canonical face is not left-right symmetric
             raise NodeError(f"config 'mirror': {exc}") from None
-        self.tracker = FaceTracker(FaceMesh(bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend), pairs),
+        # with a second core, the flipped reading runs beside the other: a frame waits for one reading
+        beside = (bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend)
+                  if c.mirror and (os.cpu_count() or 1) > 1 else None)
+        self.tracker = FaceTracker(FaceMesh(bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend), pairs,
+                                            beside),
                                    c.max_faces, c.min_presence, c.tracking and video, smoothing=c.smoothing and video)
         # loaded here, not on the first frame, so a live graph's first frame is not late
         self._detector = None if "faces" in ctx.connected else BlazeFace(
@@ -101,3 +107,9 @@ class FaceMeshNode(Node):
         mirrored = self.config.mirror
         return Landmarks(tuple(FaceLandmarks(f.points * scale, f.presence, f.track_id, mirrored) for f in faces),
                          (w, h))
+
+    def close(self):
+        tracker = getattr(self, "tracker", None)
+        if tracker is not None:
+            tracker.mesh.close()
+        super().close()

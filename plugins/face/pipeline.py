@@ -46,10 +46,13 @@ class FaceLandmarker:
     def __init__(self, model: str = "", threads: int = 1, max_faces: int = 1, tracking: bool = True,
                  min_score: float = 0.5, min_presence: float = 0.5, blendshapes: bool = True, pose: bool = True,
                  smoothing: bool = True, backend: str = "auto", regressor: Regressor | None = None,
-                 mirror: bool = False):
+                 mirror: bool = False, mirror_beside: bool = False):
         self.detector = BlazeFace(bundle.load(model, bundle.DETECTOR, threads, backend), min_score, max_faces=max_faces)
         pairs = mirror_index(model) if mirror else None
-        self.tracker = FaceTracker(FaceMesh(bundle.load(model, bundle.LANDMARKS, threads, backend), pairs), max_faces,
+        # mirror_beside: the flipped reading on a thread of its own, with a second model instance (FaceMesh)
+        beside = bundle.load(model, bundle.LANDMARKS, threads, backend) if mirror and mirror_beside else None
+        self.tracker = FaceTracker(FaceMesh(bundle.load(model, bundle.LANDMARKS, threads, backend), pairs, beside),
+                                   max_faces,
                                    min_presence, tracking, smoothing=smoothing)
         self.blendshapes = Blendshapes(bundle.load(model, bundle.BLENDSHAPES, threads, backend)) if blendshapes else None
         self.pose = PoseSolver(parse_canonical_face(bundle.member(model, bundle.GEOMETRY))) if pose else None

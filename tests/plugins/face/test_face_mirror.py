@@ -110,3 +110,27 @@ def test_a_bundle_without_a_mirror_pairing_is_a_one_line_start_error(monkeypatch
     message = str(raised.value)
     assert message == ("<graph>: node 'mesh' (landmarks.facemesh): config 'mirror': the canonical face's mirror "
                        "pairing is not one-to-one")
+
+
+@pytest.mark.parametrize("cores", [1, 2])
+def test_the_node_reads_as_the_library_does_with_the_flipped_reading_beside_or_in_turn(monkeypatch, cores):
+    """With a second core the flipped reading runs on its own thread; the landmarks are the same."""
+    import facegraph.plugins.face.landmarks_facemesh as node_module
+    from facegraph.engine.testing import open_node
+    from facegraph.plugins.face.pipeline import FaceLandmarker
+
+    monkeypatch.setattr(node_module.os, "cpu_count", lambda: cores)
+    node, _ = open_node(node_module.FaceMeshNode, {"mirror": True, "running_mode": "image"})
+    try:
+        assert (node.tracker.mesh._beside is not None) == (cores > 1)
+    finally:
+        node.close()
+    assert node.tracker.mesh._beside is None
+    image = portrait()
+    nodes = [source("src", [image], "Frame"),
+             {"id": "mesh", "type": "landmarks.facemesh", "inputs": {"frame": "src.out"},
+              "config": {"mirror": True, "running_mode": "image"}}]
+    (landmarks,) = run_graph(nodes, ["mesh.landmarks"]).values
+    (face,) = FaceLandmarker(tracking=False, smoothing=False, blendshapes=False, pose=False, mirror=True).process(image)
+    h, w = image.shape[:2]
+    np.testing.assert_array_equal(landmarks.faces[0].points, (face.landmarks * (w, h, w)).astype(np.float32))
