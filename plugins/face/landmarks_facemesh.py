@@ -62,7 +62,8 @@ class FaceMeshNode(Node):
         smoothing=Field(bool, True, "MediaPipe's One-Euro landmark smoothing while tracking (uses packet t)"),
         running_mode=running_mode_field(),
         mirror=Field(bool, False, "also read each face flipped left-right and average the two readings: "
-                                  "steadier landmarks for twice the model's time (what `rig train` trains on)"),
+                                  "steadier landmarks for twice the model's CPU time, side by side on a second "
+                                  "core (what `rig train` trains on)"),
         min_score=Field(float, 0.5, "detection confidence of the built-in detector (faces unconnected)",
                         min=0, max=1),
         threads=threads_field(),
