@@ -5,7 +5,8 @@ node making each, the weights from the last Weights output that feeds a sink (el
 one). A mapper.mlp/linear node gets a control port (a free one, if it had none) and the page a
 menu of its file, the mapper files of sibling rig folders and any `--mapper` given; a
 filter.calibrate, or a regressor.geometry with a `calibration` name, gets a trigger port for
-the neutral button. The rig is `--rig`, else the rig.yaml next to the mapper's file.
+the neutral button. The rig is `--rig`, else the rig.yaml next to the mapper's file; each mapper
+in the menu with a rig.yaml beside it shows that rig when it is loaded.
 """
 
 from __future__ import annotations
@@ -96,6 +97,11 @@ def insert_preview(spec: GraphSpec, graph: Graph, options: PreviewOptions) -> No
             rig = str(current.parent / "rig.yaml")
     if "mapper_port" in config:
         config["mappers"] = list(dict.fromkeys(mappers))
+        # each mapper's own rig, where its folder has one (graphs/rigs/NAME/{mapper.onnx, rig.yaml}):
+        # loading it from the page then shows that rig in 3D
+        beside = [Path(m).parent / "rig.yaml" for m in config["mappers"]]
+        if any(p.is_file() for p in beside):
+            config["mapper_rigs"] = [str(p) if p.is_file() else "" for p in beside]
     for node in spec.nodes:
         address = TRIGGERS.get(node.type)
         if address is None:

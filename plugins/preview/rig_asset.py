@@ -22,17 +22,26 @@ TYPES = {".gltf": "model/gltf+json", ".glb": "model/gltf-binary", ".bin": "appli
 
 @dataclass
 class RigAsset:
-    """`files` {url name: bytes}; `entry` the glTF's name; `alias` {weight name: [rig shapes]}."""
+    """`files` {url name: bytes}; `entry` the glTF's name; `alias` {weight name: [rig shapes]}.
+
+    `prefix` puts the files under /rig/PREFIX: a page can switch between several rigs.
+    """
 
     name: str
     entry: str
     files: dict[str, bytes] = field(default_factory=dict)
     shapes: tuple[str, ...] = ()
     alias: dict[str, list[str]] = field(default_factory=dict)
+    prefix: str = ""
 
     def describe(self) -> dict:
         """What the page needs to load and drive the rig."""
-        return {"name": self.name, "url": f"/rig/{self.entry}", "shapes": list(self.shapes), "alias": self.alias}
+        return {"name": self.name, "url": f"/rig/{self.prefix}{self.entry}", "shapes": list(self.shapes),
+                "alias": self.alias}
+
+    def served(self) -> dict[str, bytes]:
+        """{path under /rig/: bytes} of this rig's files."""
+        return {self.prefix + name: data for name, data in self.files.items()}
 
 
 def arkit_alias(rig: Rig) -> dict[str, list[str]]:
@@ -93,7 +102,7 @@ def _exported(rig: Rig) -> tuple[str, dict[str, bytes]]:
         return out.name, {p.name: p.read_bytes() for p in Path(folder).iterdir()}
 
 
-def load_rig_asset(path: str) -> RigAsset:
+def load_rig_asset(path: str, prefix: str = "") -> RigAsset:
     """RigAsset of the rig file at `path`; RigError (file and field named) when it cannot be served."""
     rig = load_rig(path)
     if rig.geometry_ref.format == "gltf":
@@ -102,4 +111,4 @@ def load_rig_asset(path: str) -> RigAsset:
         entry, files = _exported(rig)
     if sum(map(len, files.values())) > 512 * MB:
         raise RigError(f"{path}: the rig's files exceed 512 MB, too large for a browser preview")
-    return RigAsset(rig.name, entry, files, rig.names, arkit_alias(rig))
+    return RigAsset(rig.name, entry, files, rig.names, arkit_alias(rig), prefix)

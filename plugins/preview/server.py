@@ -60,8 +60,12 @@ class PreviewServer:
     """
 
     def __init__(self, host: str, port: int, rig: RigAsset | None, hello: Callable[[], dict],
-                 on_command: Callable[[Viewer, dict], dict | None], queue: int = 8):
+                 on_command: Callable[[Viewer, dict], dict | None], queue: int = 8,
+                 other_rigs: tuple[RigAsset, ...] = ()):
         self.rig, self.hello, self.on_command, self.capacity = rig, hello, on_command, queue
+        # every rig the page may show, by path under /rig/ (the configured one and the mappers' own)
+        self.rig_files = {path: data for asset in (rig, *other_rigs) if asset is not None
+                          for path, data in asset.served().items()}
         self.files = _static_files()
         page = self.files["/static/index.html"]
         importmap = _IMPORTMAP.search(page.decode()).group(1).encode()
@@ -116,8 +120,8 @@ class PreviewServer:
         if path == "/":
             path = "/static/index.html"
         body = self.files.get(path)
-        if body is None and self.rig is not None and path.startswith("/rig/"):
-            body = self.rig.files.get(path[len("/rig/"):])
+        if body is None and path.startswith("/rig/"):
+            body = self.rig_files.get(path[len("/rig/"):])
         if body is None:
             return self._text(404, "not found")
         return self._response(200, body, CONTENT_TYPES.get(Path(path).suffix, "application/octet-stream"), host)

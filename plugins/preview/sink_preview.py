@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import threading
 import time
 
@@ -83,6 +84,8 @@ class PreviewSink(Sink):
         mapper_port=Field(int, 0, "that node's control_port (0 = no mapper menu)", min=0, max=65535),
         mapper_host=Field(str, "127.0.0.1", "host of that control port"),
         mappers=Field(list, [], "mapper files the page offers", items=str),
+        mapper_rigs=Field(list, [], "the rig file of each of `mappers`, in the same order ('' = none): loading "
+                                    "that mapper shows its rig in 3D", items=str),
         mapper_timeout=Field(float, 10.0, "seconds to wait for the mapper's answer", min=0.1),
     )
 
@@ -105,6 +108,14 @@ class PreviewSink(Sink):
                 load_rig(config.rig)
             except RigError as exc:
                 raise ConfigError("rig", str(exc)) from None
+        if len(config.mapper_rigs) > len(config.mappers):
+            raise ConfigError("mapper_rigs", f"{len(config.mapper_rigs)} rig files for {len(config.mappers)} mappers")
+        for path in config.mapper_rigs:
+            try:
+                if path:
+                    load_rig(path)
+            except RigError as exc:
+                raise ConfigError("mapper_rigs", str(exc)) from None
 
     def open(self, ctx):
         super().open(ctx)
@@ -115,12 +126,15 @@ class PreviewSink(Sink):
             rig = load_rig_asset(cfg.rig) if cfg.rig else None
         except RigError as exc:
             raise NodeError(f"config 'rig': {exc}") from None
+        self._shown = rig
+        self._mapper_rigs = self._load_mapper_rigs(rig)
         self._slot = LatestSlot()   # newer packets replace one the publisher has not taken, silently
         self._loading = threading.Lock()
         self.arrivals = 0
         self.fps = 0.0
         try:
-            self.server = PreviewServer(cfg.host, cfg.port, rig, self._hello, self._command, cfg.queue)
+            self.server = PreviewServer(cfg.host, cfg.port, rig, self._hello, self._command, cfg.queue,
+                                        tuple({id(a): a for a in self._mapper_rigs if a is not None}.values()))
         except OSError as exc:
             raise NodeError(f"config 'port': cannot listen on {cfg.host}:{cfg.port}: {exc.strerror or exc}") from None
         self.url = self.server.url
@@ -208,10 +222,24 @@ class PreviewSink(Sink):
             raise ValueError(f"frame of shape {image.shape} could not be encoded as JPEG")
         return [json.dumps(header), jpeg.tobytes()]
 
+    def _load_mapper_rigs(self, configured):
+        """One RigAsset (or None) per mapper; a rig file given twice, or the configured one, is loaded once."""
+        assets, by_path = [], {}
+        if configured is not None and self.config.rig:
+            by_path[os.path.realpath(self.config.rig)] = configured
+        for k, path in enumerate(self.config.mapper_rigs):
+            if path and os.path.realpath(path) not in by_path:
+                try:
+                    by_path[os.path.realpath(path)] = load_rig_asset(path, prefix=f"m{k}/")
+                except RigError as exc:
+                    raise NodeError(f"config 'mapper_rigs': {exc}") from None
+            assets.append(by_path[os.path.realpath(path)] if path else None)
+        return assets
+
     # --- the page's commands (server threads) -------------------------------------------------
     def _hello(self) -> dict:
         cfg = self.config
-        rig = self.server.rig.describe() if self.server.rig is not None else None
+        rig = self._shown.describe() if self._shown is not None else None
         return {"type": "hello", "node": self.id, "rig": rig, "neutral": cfg.neutral_port is not None,
                 "mappers": list(cfg.mappers), "mapper_node": cfg.mapper_node,
                 "inputs": sorted(self.ctx.connected)}
@@ -238,7 +266,15 @@ class PreviewSink(Sink):
             finally:
                 self._loading.release()
             log.log(logging.INFO if ok else logging.WARNING, "sink '%s': mapper from the page: %s", self.id, text)
-            return {"type": "reply", "command": kind, "ok": ok, "text": text, "index": index}
+            out = {"type": "reply", "command": kind, "ok": ok, "text": text, "index": index}
+            shows = self._mapper_rigs[index] if index < len(self._mapper_rigs) else None
+            if ok and shows is not None:   # the new mapper drives its own rig: the tabs switch to it
+                self._shown = shows
+                out["rig"] = shows.describe()
+                # other tabs as well (best effort: a stalled tab may drop it, and gets it with its next hello)
+                message = json.dumps({"type": "rig", "rig": out["rig"]})
+                self.server.broadcast(lambda: [message])
+            return out
         raise ValueError(f"unknown command {kind!r}")
 
     def close(self):

@@ -15,18 +15,34 @@ const rig = { renderer: null, scene: null, camera: null, meshes: [], alias: {}, 
 
 function setupRig(info) {
   const canvas = $("rig");
+  if (!rig.renderer) {   // one renderer and scene for the page; a mapper of another rig swaps the model only
+    rig.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    rig.renderer.setSize(canvas.width, canvas.height, false);
+    rig.scene = new THREE.Scene();
+    rig.scene.background = new THREE.Color(0x3a3c42);
+    rig.scene.add(new THREE.HemisphereLight(0xffffff, 0x444444, 1.6));
+    const light = new THREE.DirectionalLight(0xffffff, 1.8);
+    light.position.set(0.3, 0.5, 1);
+    rig.scene.add(light);
+    rig.camera = new THREE.PerspectiveCamera(30, canvas.width / canvas.height, 0.01, 1000);
+  }
+  if (view.rigName === info.name) return;
+  view.rigName = info.name;
+  view.rigReady = false;
+  canvas.dataset.ready = "false";
   $("rig-name").textContent = info.name;
+  if (rig.pivot) {   // the previous rig: out of the scene, its GPU buffers freed
+    rig.scene.remove(rig.pivot);
+    rig.pivot.traverse((o) => {
+      if (o.geometry) o.geometry.dispose();
+      for (const m of [].concat(o.material || [])) m.dispose();
+    });
+    rig.pivot = null;
+  }
+  rig.meshes = [];
   rig.alias = info.alias || {};
-  rig.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
-  rig.renderer.setSize(canvas.width, canvas.height, false);
-  rig.scene = new THREE.Scene();
-  rig.scene.background = new THREE.Color(0x3a3c42);
-  rig.scene.add(new THREE.HemisphereLight(0xffffff, 0x444444, 1.6));
-  const light = new THREE.DirectionalLight(0xffffff, 1.8);
-  light.position.set(0.3, 0.5, 1);
-  rig.scene.add(light);
-  rig.camera = new THREE.PerspectiveCamera(30, canvas.width / canvas.height, 0.01, 1000);
   new GLTFLoader().load(info.url, (gltf) => {
+    if (view.rigName !== info.name) return;   // another rig was asked for meanwhile
     rig.root = gltf.scene;
     gltf.scene.traverse((o) => { if (o.isMesh && o.morphTargetDictionary) rig.meshes.push(o); });
     const box = new THREE.Box3().setFromObject(gltf.scene);
@@ -143,6 +159,7 @@ async function showFrame(header, jpeg) {
 function reply(message) {
   $("reply").textContent = message.text;
   $("reply").dataset.ok = String(message.ok);
+  if (message.rig) setupRig(message.rig);   // the loaded mapper drives another rig
 }
 
 function hello(message) {
@@ -183,6 +200,7 @@ function connect() {
       else showFrame(message, null);
     } else if (message.type === "stats") $("dropped").textContent = String(message.dropped);
     else if (message.type === "reply") reply(message);
+    else if (message.type === "rig") setupRig(message.rig);
   };
   $("neutral").onclick = () => socket.send(JSON.stringify({ type: "neutral" }));
   $("load").onclick = () => {

@@ -137,25 +137,30 @@ def test_the_neutral_button_triggers_a_capture(page, tmp_path):
     assert json.loads(saved.read_text())["neutral"] == [0.5]
 
 
-def test_the_mapper_menu_swaps_mappers_and_refuses_one_that_does_not_fit(page, tmp_path, cli):
-    def linear(name: str, outputs: list[str], regressor: str = Steered.regressor) -> str:
-        path = tmp_path / name
-        path.write_text(json.dumps({"inputs": ["jawOpen"], "outputs": outputs, "matrix": [[1.0]] * len(outputs),
-                                    "regressor": regressor}))
-        return str(path)
+def linear_mapper(path: Path, outputs: list[str], regressor: str = Steered.regressor) -> str:
+    """A mapper.linear file from jawOpen to `outputs` (each its copy)."""
+    path.write_text(json.dumps({"inputs": ["jawOpen"], "outputs": outputs, "matrix": [[1.0]] * len(outputs),
+                                "regressor": regressor}))
+    return str(path)
 
-    first, second = linear("a.json", ["jaw"]), linear("b.json", ["mouth"])
-    other, broken = linear("c.json", ["jaw"], "another.set"), tmp_path / "d.json"
+
+def menu_graph(bucket: str, mappers: list[str], **preview) -> dict:
+    """testing.steered -> mapper.linear (the first of `mappers`, a control port) -> sink.preview with the menu."""
+    control = free_port()
+    return {"version": 1, "mode": "live", "nodes": [
+        {"id": "src", "type": "testing.steered", "config": {"bucket": bucket, "fps": 30}},
+        {"id": "map", "type": "mapper.linear", "inputs": {"expression": "src.expression"},
+         "config": {"path": mappers[0], "control_port": control}},
+        {"id": "pv", "type": "sink.preview", "inputs": {"weights": "map.weights"},
+         "config": {"mapper_node": "map", "mapper_port": control, "mappers": mappers, **preview}}]}
+
+
+def test_the_mapper_menu_swaps_mappers_and_refuses_one_that_does_not_fit(page, tmp_path, cli):
+    first, second = linear_mapper(tmp_path / "a.json", ["jaw"]), linear_mapper(tmp_path / "b.json", ["mouth"])
+    other, broken = linear_mapper(tmp_path / "c.json", ["jaw"], "another.set"), tmp_path / "d.json"
     broken.write_text('{"inputs": ["jawOpen"], "outputs": ["jaw"]}')
     Steered.state["mapper"] = {"jawOpen": 0.5}
-    control = free_port()
-    graph = {"version": 1, "mode": "live", "nodes": [
-        {"id": "src", "type": "testing.steered", "config": {"bucket": "mapper", "fps": 30}},
-        {"id": "map", "type": "mapper.linear", "inputs": {"expression": "src.expression"},
-         "config": {"path": first, "control_port": control}},
-        {"id": "pv", "type": "sink.preview", "inputs": {"weights": "map.weights"},
-         "config": {"mapper_node": "map", "mapper_port": control, "mappers": [first, second, other, str(broken)]}}]}
-    with Running(graph) as run:
+    with Running(menu_graph("mapper", [first, second, other, str(broken)])) as run:
         page.goto(run.url)
         until(page, "v.states >= 1")
         assert list(bars(page)) == ["jaw"]
@@ -184,6 +189,39 @@ def test_the_mapper_menu_swaps_mappers_and_refuses_one_that_does_not_fit(page, t
     assert refused == f"kept the running mapper: {broken}: missing 'matrix'"
     assert mismatch == (f"kept the running mapper: {other}: input 'expression': type mismatch: expected "
                         "Expression[another.set], found Expression[test.set] (the stage 1 this node is wired after)")
+
+
+def test_loading_a_mapper_of_another_rig_shows_that_rig(page, tmp_path):
+    """The menu's mapper for ict52 turns the 3D view from facs50 to ict52 (with `mapper_rigs`), in every tab."""
+    facs50, ict52 = (str(REPO / f"graphs/rigs/{name}/rig.yaml") for name in ("facs50", "ict52"))
+    first = linear_mapper(tmp_path / "facs50.json", ["AU26"])
+    second = linear_mapper(tmp_path / "ict52.json", ["jawOpen"])
+    Steered.state["rigs"] = {"jawOpen": 0.6}
+    graph = menu_graph("rigs", [first, second], rig=facs50, mapper_rigs=[facs50, ict52], jpeg_fps=0)
+    with Running(graph) as run:
+        page.goto(run.url)
+        until(page, "v.rigReady && v.states >= 1", timeout=60_000)
+        assert page.text_content("#rig-name") == "facs50"
+        before = rig_pixels(page)
+        other = page.context.new_page()     # a second tab: it follows the switch too
+        other.goto(run.url)
+        until(other, "v.rigReady", timeout=60_000)
+        page.select_option("#mapper", "1")
+        page.click("#load")
+        page.wait_for_selector("#reply[data-ok='true']")
+        until(page, "v.rigReady && v.rigName === 'ict52' && v.last.names[0] === 'jawOpen'", timeout=60_000)
+        assert page.text_content("#rig-name") == "ict52"
+        after = rig_pixels(page)
+        until(other, "v.rigReady && v.rigName === 'ict52'", timeout=60_000)
+        assert page.evaluate("() => window.facegraphPreview.hello.rig.name") == "facs50"   # the first hello
+        # a tab opened now starts with the rig that is shown
+        late = page.context.new_page()
+        late.goto(run.url)
+        until(late, "v.rigReady && v.rigName === 'ict52'", timeout=60_000)
+    face_before = np.any(np.abs(before.astype(int) - BACKGROUND) > 12, axis=2)
+    face_after = np.any(np.abs(after.astype(int) - BACKGROUND) > 12, axis=2)
+    assert face_before.mean() > 0.15 and face_after.mean() > 0.15, "a 3D view is blank"
+    assert (face_before != face_after).mean() > 0.02, "the view did not change to another face"
 
 
 def test_a_sine_graphs_bars_equal_its_packets(page):

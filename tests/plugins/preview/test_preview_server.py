@@ -173,6 +173,10 @@ def test_config_mistakes_are_one_line_errors(tmp_path):
     assert "'mappers': a mapper menu needs mapper_port" in error(mappers=["a.onnx"])
     assert "'mapper_node': mapper_port needs the id" in error(mapper_port=9000)
     assert "node 'pv'" in error(rig=str(tmp_path / "none.yaml")) and "'rig'" in error(rig=str(tmp_path / "none.yaml"))
+    menu = dict(mapper_node="map", mapper_port=9000, mappers=["a.onnx"])
+    assert "'mapper_rigs': 2 rig files for 1 mappers" in error(**menu, mapper_rigs=["", ""])
+    missing = error(**menu, mapper_rigs=[str(tmp_path / "none.yaml")])
+    assert "'mapper_rigs'" in missing and "none.yaml" in missing
     build_graph(preview_spec("config", host="0.0.0.0", remote=True), extra_types=[Steered])
 
 
@@ -216,6 +220,8 @@ def test_the_preview_command_wires_frame_landmarks_expression_and_the_weights_a_
     assert node.config["rig"].endswith("graphs/rigs/facs50/rig.yaml")
     assert node.config["mappers"][0] == "graphs/rigs/facs50/mapper.onnx"
     assert any(m.endswith("ict52/mapper.onnx") for m in node.config["mappers"])
+    # each mapper's own rig, for the 3D view to switch to when it is loaded
+    assert node.config["mapper_rigs"] == [str(Path(m).parent / "rig.yaml") for m in node.config["mappers"]]
     assert node.config["mapper_node"] == "rig" and node.config["mapper_port"] == spec.node("rig").config["control_port"]
     assert "neutral_port" not in node.config   # expr has no calibration name
     build_graph(spec)   # the result validates
