@@ -64,6 +64,16 @@ def summary(held: dict) -> dict:
     return out
 
 
+def load_saved(path: str, mirror: bool) -> DataSet:
+    """A data set saved by an earlier run, read the way this run reads (the other sets are rendered here)."""
+    data = DataSet.load(path)
+    read = bool(data.meta.get("mirror"))
+    if read != mirror:
+        sys.exit(f"benchmarks: {path}: read {'with' if read else 'without'} mirror averaging, but this run reads "
+                 f"{'with' if mirror else 'without'} (--{'' if read else 'no-'}mirror)")
+    return data
+
+
 def data_options(args, **changes) -> DataOptions:
     return DataOptions(regressor="geometry", regressor_config={"scores": True}, workers=args.workers,
                        progress=not args.quiet, mirror=args.mirror, **changes)
@@ -110,7 +120,7 @@ def main() -> int:
                  "machine": {"cpus": os.cpu_count(), "load_average_start": os.getloadavg()}}
 
     if args.data:
-        sparse = DataSet.load(args.data)
+        sparse = load_saved(args.data, args.mirror)
     else:
         sparse = make_dataset(rig, data_options(args, samples=args.samples, augment=True))
         if args.save_data:
@@ -121,7 +131,7 @@ def main() -> int:
 
     if args.frontal_samples or args.frontal_data:
         if args.frontal_data:
-            front = DataSet.load(args.frontal_data)
+            front = load_saved(args.frontal_data, args.mirror)
         else:
             front = make_dataset(rig, data_options(args, samples=args.frontal_samples, augment=False, seed=5))
             if args.save_frontal_data:

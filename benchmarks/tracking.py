@@ -35,6 +35,7 @@ from _reference import (MP_WORKER, peak_rss_mb, read_raw_frames, reference_pytho
                         summary_ms, write_raw_frames)
 
 from facegraph.plugins.face import bundle  # noqa: E402
+from facegraph.plugins.face.mirror import usable_cores  # noqa: E402
 
 WARMUP = 5
 
@@ -48,7 +49,7 @@ def worker(spec_path: str, threads: int, cpus: int | None, backend: str, mirror:
     spec = json.load(open(spec_path))
     # --mirror: as landmarks.facemesh mirror: true, the flipped reading beside the other when there is a core for it
     model = FaceLandmarker(threads=threads, tracking=True, backend=backend, mirror=mirror,
-                           mirror_beside=mirror and len(os.sched_getaffinity(0)) > 1)
+                           mirror_beside=mirror and usable_cores() > 1)
     latencies, cpu, faces = [], [], 0
     for i, frame in enumerate(read_raw_frames(spec)):
         start, start_cpu = time.perf_counter(), time.process_time()

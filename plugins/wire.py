@@ -165,6 +165,12 @@ def _finite(values: np.ndarray) -> np.ndarray:
     return values
 
 
+def _flag(obj: Any, name: str) -> bool:
+    if not isinstance(obj, bool):
+        raise WireError(f"'{name}': expected true or false, found {type(obj).__name__}")
+    return obj
+
+
 def _size(obj: Any) -> tuple[int, int]:
     if not isinstance(obj, list) or len(obj) != 2:
         raise WireError("image_size: expected [w, h]")
@@ -196,7 +202,7 @@ def decode_payload(type_name: str, payload: Any) -> Any:
                                     int(f["track_id"])) for f in payload["faces"]), _size(payload["image_size"]))
         if type_name == "Landmarks":
             return Landmarks(tuple(FaceLandmarks(unpack_array(f["points"]), float(f["presence"]),
-                                                 int(f["track_id"]), bool(f.get("mirrored", False)))
+                                                 int(f["track_id"]), _flag(f.get("mirrored", False), "mirrored"))
                                    for f in payload["faces"]),
                              _size(payload["image_size"]))
         if type_name == "Expression":

@@ -65,7 +65,13 @@ class FaceMesh:
         tensor, _ = image_to_tensor(frame, roi.to_pixels(w, h), INPUT_SIZE, (0.0, 1.0),
                                     letterbox=False, border_zero=False)
         mirrored = np.ascontiguousarray(tensor[:, :, ::-1]) if self.mirror else None
-        pending = self._beside.submit(self.flipped_model.run, mirrored) if self._beside is not None else None
+        beside = self._beside   # once: a close() meanwhile leaves this call its executor or none
+        pending = None
+        if beside is not None:
+            try:
+                pending = beside.submit(self.flipped_model.run, mirrored)
+            except RuntimeError:   # shut down by close(): read in turn
+                pending = None
         outputs = self.model.run(tensor)
         raw = outputs[0].reshape(NUM_LANDMARKS, 3).astype(np.float64)
         if self.mirror:

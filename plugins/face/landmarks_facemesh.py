@@ -28,8 +28,6 @@ connected detector's id, or a new one.
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from facegraph.engine import Field, Input, Node, NodeError, Output, Schema
@@ -41,7 +39,7 @@ from .blazeface import BlazeFace, Detection
 from .common import LANDMARK_SET, backend_field, model_field, resolve_running_mode, running_mode_field, threads_field
 from .crops import check_frame
 from .facemesh import FaceMesh, FaceTracker
-from .mirror import mirror_index
+from .mirror import mirror_index, usable_cores
 
 
 class FaceMeshNode(Node):
@@ -80,8 +78,9 @@ class FaceMeshNode(Node):
         except ValueError as exc:   # a bundle whose canonical face is not left-right symmetric
             raise NodeError(f"config 'mirror': {exc}") from None
         # with a second core, the flipped reading runs beside the other: a frame waits for one reading
+        # (threads 0 already gives each reading every core)
         beside = (bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend)
-                  if c.mirror and (os.cpu_count() or 1) > 1 else None)
+                  if c.mirror and c.threads > 0 and usable_cores() > 1 else None)
         self.tracker = FaceTracker(FaceMesh(bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend), pairs,
                                             beside),
                                    c.max_faces, c.min_presence, c.tracking and video, smoothing=c.smoothing and video)

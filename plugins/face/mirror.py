@@ -29,4 +29,15 @@ def mirror_index(model: str = "") -> np.ndarray:
     index = np.concatenate([distances.argmin(1), IRIS_PARTNERS])
     if not (index[index] == np.arange(len(index))).all():
         raise ValueError("the canonical face's mirror pairing is not one-to-one")
+    index.setflags(write=False)   # cached and shared
     return index
+
+
+def usable_cores() -> int:
+    """CPUs this process may run on (its affinity where the OS has one, e.g. under taskset or a cpuset)."""
+    import os
+
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:   # macOS, Windows
+        return os.cpu_count() or 1

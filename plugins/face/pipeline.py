@@ -61,6 +61,16 @@ class FaceLandmarker:
                              "detector results (see plugins/training/stage1.py)")
         self.regressor = regressor
 
+    def close(self) -> None:
+        """End the flipped reading's thread (mirror_beside); the object reads in turn afterwards."""
+        self.tracker.mesh.close()
+
+    def __enter__(self) -> "FaceLandmarker":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
     def process(self, frame: np.ndarray, t: float | None = None) -> list[FaceResult]:
         """The faces of one frame; `t` (seconds) enables the tracking mode's landmark smoothing."""
         frame = check_frame(frame)

@@ -44,6 +44,7 @@ from facegraph.engine.regressor import VIDEO, FaceInput, Regressor
 log = logging.getLogger("facegraph")
 
 SET_NAME = "facegraph.geometry478"
+MIRRORED_STREAM = ", mirror-averaged"   # in a captured calibration's stream: its faces were read so
 WITH_SCORES = "facegraph.geometry478+blendshapes52"
 OFFSET_NAMES = tuple(f"p{i:03d}{axis}" for i in range(POINTS) for axis in "xyz")
 PERCENT = 100.0   # offsets in percent of face size: values of order 1, readable in a take file
@@ -108,6 +109,8 @@ class GeometryRegressor(Regressor):
         self.generic = CanonicalFrame(generic_neutral(c.model))
         self.fixed: tuple[str, CanonicalFrame] | None = None
         self._image_mirrored: CanonicalFrame | None = None   # neutral_image read with mirror averaging
+        self._captured_mirrored: bool | None = None   # how the captured neutral's faces were read
+        self._warned_reading = False
         self.estimates: dict[int, tuple[NeutralEstimate, CanonicalFrame | None]] = {}
         self.capturing: list[np.ndarray] | None = [] if c.capture else None
         self.folder = store.calibrations_dir(c.dir)
@@ -117,8 +120,9 @@ class GeometryRegressor(Regressor):
         if c.calibration and not c.capture:
             self._load_calibration()
         if self.fixed is None and c.neutral_image:
-            try:
+            try:   # both readings at start: whichever the landmarks come with, no frame waits for a read
                 self.fixed = ("image", CanonicalFrame(neutral_from_image(c.neutral_image, c.model)))
+                self._image_mirrored = CanonicalFrame(neutral_from_image(c.neutral_image, c.model, mirror=True))
             except ValueError as exc:
                 raise NodeError(f"config 'neutral_image': {exc}") from None
         if c.osc_port is not None:
@@ -132,12 +136,6 @@ class GeometryRegressor(Regressor):
         if node_id:  # in a graph; Stage1 (training) sets the rig's neutral next
             log.info("%s: neutral reference: %s", self.label, self.fixed[0] if self.fixed else
                      ("generic until 29 faces are seen, then estimated" if self._estimating() else "generic"))
-
-    def _mirrored_image_neutral(self) -> CanonicalFrame:
-        if self._image_mirrored is None:
-            self._image_mirrored = CanonicalFrame(neutral_from_image(self.config.neutral_image, self.config.model,
-                                                                     mirror=True))
-        return self._image_mirrored
 
     def _estimating(self) -> bool:
         return self.config.estimate and self.mode == VIDEO
@@ -153,6 +151,7 @@ class GeometryRegressor(Regressor):
             raise NodeError(f"calibration '{saved.name}' holds {len(saved.names)} values of another stream "
                             f"({saved.stream or 'unknown'}), not a neutral face of regressor.geometry")
         self.fixed = ("captured", CanonicalFrame(np.asarray(saved.neutral).reshape(POINTS, 3)))
+        self._captured_mirrored = MIRRORED_STREAM in (saved.stream or "")   # captures before mirror: read once
 
     def use_neutral(self, face: FaceInput) -> None:
         """The rig's neutral render as the reference (training data, `rig eval`)."""
@@ -161,7 +160,7 @@ class GeometryRegressor(Regressor):
     def reference(self, track_id: int, mirrored: bool = False) -> tuple[str, CanonicalFrame]:
         if self.fixed is not None:
             if self.fixed[0] == "image" and mirrored:   # the neutral image read as these landmarks were
-                return "image", self._mirrored_image_neutral()
+                return "image", self._image_mirrored
             return self.fixed
         if self._estimating() and track_id in self.estimates:
             frame = self.estimates[track_id][1]
@@ -175,8 +174,12 @@ class GeometryRegressor(Regressor):
             self.capturing = []
             log.info("%s: capturing the neutral face: hold still for %d frames", self.label, self.config.frames)
         if self.capturing is not None or (self.fixed is None and self._estimating()):
+            if self.capturing is not None:
+                self._captured_mirrored = face.landmarks.mirrored
             self._observe(face.track_id, self.generic.align(points)[0])
         label, reference = self.reference(face.track_id, face.landmarks.mirrored)
+        if label == "captured":
+            self._check_capture_reading(face.landmarks.mirrored)
         values = (reference.offsets(points) * PERCENT).reshape(-1)
         if self.scores is not None:
             values = np.concatenate([values, self.scores.scores(points)])
@@ -188,6 +191,15 @@ class GeometryRegressor(Regressor):
         if not np.isfinite(values).all():
             raise ValueError("the alignment gave non-finite offsets")
         return FaceExpression(self._names, values, pose, face.track_id, meta)
+
+    def _check_capture_reading(self, mirrored: bool) -> None:
+        """Warn once when the captured neutral was read otherwise than the faces now measured against it."""
+        if self._captured_mirrored is None or self._captured_mirrored == mirrored or self._warned_reading:
+            return
+        self._warned_reading = True
+        log.warning("%s: calibration '%s' was captured from landmarks read %s mirror averaging, these are read "
+                    "%s it: capture the neutral again with this graph", self.label, self.config.calibration,
+                    "with" if self._captured_mirrored else "without", "with" if mirrored else "without")
 
     def _observe(self, track_id: int, aligned: np.ndarray) -> None:
         """Feed a capture in progress, or the track's running estimate."""
@@ -210,10 +222,12 @@ class GeometryRegressor(Regressor):
     def _finish_capture(self) -> None:
         neutral = np.median(np.stack(self.capturing), axis=0)
         self.capturing = None
+        self._warned_reading = False
         self.fixed = ("captured", CanonicalFrame(neutral))
         flat = tuple(float(v) for v in neutral.reshape(-1))
+        stream = "Landmarks[mediapipe.478] aligned to the generic face"
         calibration = store.Calibration(self.config.calibration, OFFSET_NAMES, flat, flat, self.config.frames,
-                                        "Landmarks[mediapipe.478] aligned to the generic face")
+                                        stream + MIRRORED_STREAM if self._captured_mirrored else stream)
         try:
             path = store.save(calibration, self.folder)
             log.info("%s: neutral reference: captured, saved to %s", self.label, path)

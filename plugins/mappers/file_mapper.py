@@ -112,10 +112,11 @@ class FileMapper(Mapper):
         mirrored = face.meta.get("mirrored") if face.meta else None
         if mapping.trained_mirror is None or mirrored is None or bool(mirrored) == mapping.trained_mirror:
             return
-        log.warning("node '%s': %s was trained on face mesh readings %s mirror averaging, but this graph's "
-                    "landmarks.facemesh has mirror: %s; set mirror: %s there for the accuracy its report gives",
-                    self.id, mapping.path, "with" if mapping.trained_mirror else "without",
-                    "true" if mirrored else "false", "true" if mapping.trained_mirror else "false")
+        log.warning("node '%s': %s was trained on face mesh readings %s mirror averaging, but the landmarks "
+                    "reaching it were read %s it; for the accuracy its report gives, set mirror: %s on the "
+                    "landmarks.facemesh node that reads them", self.id, mapping.path,
+                    "with" if mapping.trained_mirror else "without", "with" if mirrored else "without",
+                    "true" if mapping.trained_mirror else "false")
 
     def close(self):
         if getattr(self, "control", None) is not None:

@@ -106,10 +106,10 @@ def train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-augment", action="store_true",
                         help="render every sample frontal (default: 3 in 4 samples get a random head turn, "
                              "framing, light and background)")
-    parser.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=True,
+    parser.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=None,
                         help="the face mesh also reads each render flipped left-right and averages (default; "
                              "graphs then set landmarks.facemesh mirror: true); --no-mirror: one reading, "
-                             "about 1.6x faster renders + stage 1")
+                             "about 1.6x faster renders + stage 1; with --data: as the data set was read")
     parser.add_argument("--out", required=True, metavar="MAPPER.onnx", help="ONNX file to write")
     parser.add_argument("--report", metavar="REPORT.json", help="report file (default: report.json next to --out)")
     parser.add_argument("--save-data", metavar="DATA.npz", help="also save the data set (for ablations, retraining)")

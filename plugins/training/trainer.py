@@ -178,7 +178,9 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
             "coefficients": list(info.names), "shapes": list(rig.names), "renderer": options.renderer,
             "size": options.size, "seed": options.seed, "workers": options.workers if options.renderer == "builtin" else 1,
             "regressor_config": info.config, "sampling": options.sampling, "neutral": options.neutral,
-            "engine": options.engine, "mirror": bool(options.mirror),
+            "engine": options.engine,
+            # the geometric route reads only the neutral render with the face mesh: no reading to match
+            "mirror": None if options.renderer == "geometric" else bool(options.mirror),
             "views": "augmented" if options.view is None and views else ("fixed" if views else "frontal")}
     view_rows = view_table(views)[keep] if views else None
     return DataSet(sampled.weights[keep], feats.features[keep], sampled.drawn, sampled.rejected, feats.dropped,
@@ -284,7 +286,13 @@ def train_rig(rig, options: TrainOptions) -> dict:
         if data.meta.get("shapes") != list(rig.names) or data.meta.get("coefficients") != list(info.names):
             raise FacegraphError(f"{options.data}: made for rig '{data.meta.get('rig')}' / "
                                  f"{data.meta.get('regressor')}, not this rig ({rig.name}) and --regressor {info.name}")
+        read = bool(data.meta.get("mirror"))
+        if options.mirror is not None and data.meta.get("mirror") is not None and options.mirror != read:
+            raise FacegraphError(f"--data {options.data}: its renders were read {'with' if read else 'without'} "
+                                 f"mirror averaging; leave out --{'no-' if read else ''}mirror, or render them again")
     else:
+        if options.mirror is None:   # not given: the default reading
+            options = dataclasses.replace(options, mirror=True)
         data = make_dataset(rig, options)
         if options.save_data:
             data.save(options.save_data)
@@ -294,7 +302,8 @@ def train_rig(rig, options: TrainOptions) -> dict:
     metadata = {"regressor": info.coefficient_set, "stage1": info.name, "rig": rig.name,
                 "renderer": data.meta.get("renderer", options.renderer), "mapper": options.mapper,
                 # how the face mesh read the training renders: graphs read the same way (landmarks.facemesh mirror)
-                "mirror": "true" if data.meta.get("mirror", False) else "false",
+                **({} if data.meta.get("mirror", False) is None else
+                   {"mirror": "true" if data.meta.get("mirror", False) else "false"}),
                 "test_mae": held_out["mae"], "producer": "facegraph rig train"}
     if result is not None:
         metadata.update(hidden=options.hidden, activation=options.activation, clamp=options.clamp)
@@ -304,7 +313,7 @@ def train_rig(rig, options: TrainOptions) -> dict:
     report = {
         "rig": rig.name, "rig_file": str(rig.path), "mapper": str(out), "regressor": info.name,
         "coefficient_set": info.coefficient_set, "renderer": data.meta.get("renderer"), "image_size": data.meta.get("size"),
-        "mirror": bool(data.meta.get("mirror", False)),
+        "mirror": data.meta.get("mirror", False),
         "samples": {"requested": options.samples if not options.data else data.drawn - data.rejected,
                     "drawn": data.drawn, "rejected_by_rules": data.rejected,
                     "rejection_rate": round(data.rejected / data.drawn, 4) if data.drawn else 0.0,

@@ -14,7 +14,7 @@ from facegraph.plugins.face.crops import NormRect
 from facegraph.plugins.face.facemesh import FaceMesh
 from facegraph.plugins.face.mirror import mirror_index
 from facegraph.plugins.face.regressor_geometry import SET_NAME
-from facegraph.plugins.wire import decode_payload, encode_payload
+from facegraph.plugins.wire import WireError, decode_payload, encode_payload
 from tests.plugins.face_support import model_ready, portrait
 from tests.support import FACS50
 
@@ -31,6 +31,33 @@ def test_the_pairing_swaps_left_and_right_and_keeps_the_midline():
         assert pairs[left] == right and pairs[right] == left
     for midline in (0, 1, 4, 10, 152, 168):   # lip, nose tip, forehead, chin, nose bridge
         assert pairs[midline] == midline
+
+
+def test_the_pairing_is_how_the_model_reads_a_mirrored_face():
+    """The model's reading of the mirrored portrait, flipped back with the pairing, lands on its reading of the
+    portrait; the same without renaming the points, or with the irises paired in order, does not."""
+    from facegraph.plugins.face.blazeface import BlazeFace
+    from facegraph.plugins.face.crops import detection_roi
+
+    image = np.ascontiguousarray(portrait())
+    flipped = np.ascontiguousarray(image[:, ::-1])
+    h, w = image.shape[:2]
+    detector = BlazeFace(bundle.load("", bundle.DETECTOR, 1))
+    mesh = FaceMesh(bundle.load("", bundle.LANDMARKS, 1))
+    a, _ = mesh(image, detection_roi(detector.detect(image)[0].box, detector.detect(image)[0].keypoints, w, h))
+    b, _ = mesh(flipped, detection_roi(detector.detect(flipped)[0].box, detector.detect(flipped)[0].keypoints, w, h))
+    b[:, 0] = 1 - b[:, 0]
+
+    def apart(pairs, points=slice(None)):
+        return float(np.linalg.norm((a[points] - b[pairs][points])[:, :2] * (w, h), axis=1).mean())
+
+    pairs = mirror_index()
+    in_order = pairs.copy()
+    in_order[468:] = [473, 474, 475, 476, 477, 468, 469, 470, 471, 472]
+    assert apart(pairs) < 2.0                                   # px, on a 512-px portrait
+    assert apart(np.arange(478)) > 5 * apart(pairs)
+    iris = slice(468, 478)
+    assert apart(in_order, iris) > 2 * apart(pairs, iris)
 
 
 def flipped_reading(mesh: FaceMesh) -> tuple[np.ndarray, np.ndarray]:
@@ -52,6 +79,10 @@ def test_a_mirror_averaged_reading_of_a_flipped_image_is_the_flipped_reading():
     mirrored = np.abs(np.subtract(*flipped_reading(FaceMesh(model, mirror_index()))))[:, :2] * 512
     assert plain.mean() > 1.0
     assert mirrored.mean() < 0.3 and mirrored.max() < 1.0
+    # and the average is a reading of the same face, not just a symmetric one
+    a, _ = flipped_reading(FaceMesh(model))
+    averaged, _ = flipped_reading(FaceMesh(model, mirror_index()))
+    assert np.abs(averaged - a)[:, :2].mean() * 512 < 0.6 * plain.mean()
 
 
 def test_the_node_flags_mirrored_landmarks_and_geometry_passes_it_on():
@@ -67,11 +98,52 @@ def test_the_node_flags_mirrored_landmarks_and_geometry_passes_it_on():
     assert plain.at("one.landmarks")[0].faces[0].mirrored is False
 
 
+def test_geometry_reads_its_neutral_image_as_the_landmarks_it_gets(tmp_path):
+    """The portrait as its own neutral gives zero offsets whether the face mesh averages or not."""
+    import cv2
+
+    neutral = tmp_path / "neutral.png"
+    cv2.imwrite(str(neutral), portrait())
+    for mirror in (True, False):
+        nodes = [source("src", [portrait()], "Frame"),
+                 {"id": "mesh", "type": "landmarks.facemesh", "inputs": {"frame": "src.out"},
+                  "config": {"mirror": mirror, "running_mode": "image"}},
+                 {"id": "expr", "type": "regressor.geometry", "inputs": {"landmarks": "mesh.landmarks"},
+                  "config": {"neutral_image": str(neutral), "pose": False}}]
+        (expression,) = run_graph(nodes, ["expr.expression"]).values
+        face = expression.faces[0]
+        assert face.meta["neutral"] == "image" and face.meta["mirrored"] is mirror
+        assert np.abs(face.values).max() < 1e-3, mirror   # percent of face size
+
+
+def test_a_neutral_captured_one_way_warns_once_when_read_the_other(tmp_path, caplog):
+    from facegraph.engine.regressor import FaceInput
+    from facegraph.plugins.face.regressor_geometry import GeometryRegressor
+
+    face = np.random.default_rng(2).normal(size=(478, 3)) * 30 + 128
+    capture = GeometryRegressor(GeometryRegressor.config(pose=False, calibration="bob", dir=str(tmp_path), capture=True,
+                                                         frames=2), "video", "geo")
+    for _ in range(2):
+        capture.run(FaceInput(None, FaceLandmarks(face, 1.0, mirrored=True), None, (256, 256)))
+    assert "mirror-averaged" in (tmp_path / "bob.json").read_text()
+    again = GeometryRegressor(GeometryRegressor.config(pose=False, calibration="bob", dir=str(tmp_path)), "video", "geo")
+    with caplog.at_level(logging.WARNING, logger="facegraph"):
+        for mirrored in (True, False, False):
+            again.run(FaceInput(None, FaceLandmarks(face, 1.0, mirrored=mirrored), None, (256, 256)))
+    warned = [r.getMessage() for r in caplog.records if "calibration 'bob'" in r.getMessage()]
+    assert warned == ["node 'geo': calibration 'bob' was captured from landmarks read with mirror averaging, these "
+                      "are read without it: capture the neutral again with this graph"]
+
+
 def test_the_flag_survives_the_wire():
     value = Landmarks((FaceLandmarks(np.zeros((478, 3)), 0.9, 2, True),), (640, 480))
     assert decode_payload(*encode_payload(value)).faces[0].mirrored is True
     plain = Landmarks((FaceLandmarks(np.zeros((478, 3)), 0.9, 2),), (640, 480))
     assert decode_payload(*encode_payload(plain)).faces[0].mirrored is False
+    kind, payload = encode_payload(value)
+    payload["faces"][0]["mirrored"] = "false"     # a peer's string is not taken for true
+    with pytest.raises(WireError, match="'mirrored': expected true or false, found str"):
+        decode_payload(kind, payload)
 
 
 def expression(mirrored: bool) -> Expression:
@@ -87,7 +159,7 @@ def test_a_mapper_trained_on_mirrored_readings_warns_once_when_fed_plain_ones(ca
         run = run_node("mapper.mlp", {"model": mapper}, [expression(False)] * 3)
     assert len(run.values) == 3
     warnings = [r.getMessage() for r in caplog.records if "mirror" in r.getMessage()]
-    assert len(warnings) == 1 and "set mirror: true there" in warnings[0]
+    assert len(warnings) == 1 and "set mirror: true on the landmarks.facemesh node" in warnings[0]
     caplog.clear()
     with caplog.at_level(logging.WARNING, logger="facegraph"):
         run_node("mapper.mlp", {"model": mapper}, [expression(True)] * 2)
@@ -119,7 +191,7 @@ def test_the_node_reads_as_the_library_does_with_the_flipped_reading_beside_or_i
     from facegraph.engine.testing import open_node
     from facegraph.plugins.face.pipeline import FaceLandmarker
 
-    monkeypatch.setattr(node_module.os, "cpu_count", lambda: cores)
+    monkeypatch.setattr(node_module, "usable_cores", lambda: cores)
     node, _ = open_node(node_module.FaceMeshNode, {"mirror": True, "running_mode": "image"})
     try:
         assert (node.tracker.mesh._beside is not None) == (cores > 1)

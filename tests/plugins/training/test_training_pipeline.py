@@ -61,6 +61,7 @@ def test_train_writes_a_mapper_that_mapper_mlp_accepts(trained, rig):
     assert mapper.input_names == OFFSET_NAMES and mapper.output_names == rig.names
     meta = {p.key: p.value for p in onnx.load(str(out)).metadata_props}
     assert meta["rig"] == "facs50" and meta["stage1"] == "regressor.geometry" and meta["renderer"] == "builtin"
+    assert meta["mirror"] == "true" and report["mirror"] is True and mapper.trained_mirror is True   # the default
     ops = [n.op_type for n in onnx.load(str(out)).graph.node]
     # the default mapper: the blendshape solve (Gemm, warm start, 100 projected-gradient steps),
     # then the paper's network
@@ -240,6 +241,34 @@ def test_retrain_from_a_saved_data_set(trained, tmp_path, cli):
     assert report["model"] == {**report["model"], "hidden": 100, "activation": "relu", "clamp": False}
     assert [n.op_type for n in onnx.load(str(out)).graph.node][-3:] == ["Gemm", "Relu", "Gemm"]
     assert "wrote" in stdout and "held-out MAE" in stdout
+
+
+def test_the_reading_follows_the_mapper_and_a_data_set_keeps_its_own(trained, tmp_path, cli):
+    folder, out, _ = trained
+    code, stdout, _ = cli("rig", "eval", FACS50, out, "--samples", "6", "--workers", "1", "--quiet")
+    assert code == 0 and json.loads(stdout)["mirror"] is True          # as the mapper's metadata says
+    code, stdout, _ = cli("rig", "eval", FACS50, out, "--samples", "6", "--workers", "1", "--quiet", "--no-mirror")
+    assert code == 0 and json.loads(stdout)["mirror"] is False
+    code, _, err = cli("rig", "train", FACS50, "--data", folder / "data.npz", "--no-mirror", "--out", tmp_path / "m.onnx")
+    assert code == 1 and err.strip() == (f"facegraph: --data {folder / 'data.npz'}: its renders were read with mirror "
+                                         "averaging; leave out --no-mirror, or render them again")
+    code, _, _ = cli("rig", "train", FACS50, "--samples", "60", "--workers", "1", "--epochs", "2", "--no-mirror",
+                     "--out", tmp_path / "once.onnx", "--quiet")
+    assert code == 0 and load_onnx_mapper(tmp_path / "once.onnx").trained_mirror is False
+
+
+def test_the_pool_workers_read_as_they_are_told(rig):
+    """Chunks rendered by the worker processes read with mirror averaging as one process does, not once."""
+    from facegraph.plugins.training.sampling import sample_weights
+    from facegraph.plugins.training.stage1 import resolve
+
+    weights = sample_weights(rig.names, rig.rules, 40, 3, max_active=6, threshold=rig.threshold).weights
+    info = resolve("geometry")
+    pooled = build_features(rig, weights, info, "builtin", workers=2, mirror=True)
+    alone = build_features(rig, weights, info, "builtin", workers=1, mirror=True)
+    once = build_features(rig, weights, info, "builtin", workers=1, mirror=False)
+    np.testing.assert_array_equal(pooled.features, alone.features)
+    assert np.abs(alone.features - once.features).mean() > 1e-3
 
 
 def test_a_data_set_of_another_rig_is_refused(trained, tmp_path, cli):
