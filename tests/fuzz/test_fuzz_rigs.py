@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import shutil
-from pathlib import Path
 
 from hypothesis import given, strategies as st
 
@@ -13,9 +12,11 @@ from facegraph.plugins.rigs.gltf import read_gltf
 from facegraph.plugins.rigs.obj import read_obj
 from facegraph.plugins.rigs.rig import load_rig
 
+from tests.support import FACS50 as RIG_FILE
+
 from .support import FUZZ, bounded_memory, edits, mutate, no_hang
 
-FACS50 = Path(__file__).resolve().parents[2] / "graphs" / "rigs" / "facs50"
+FACS50 = RIG_FILE.parent   # the facs50 folder
 GLTF = json.loads((FACS50 / "facs50.gltf").read_text())
 
 junk = st.recursive(st.one_of(st.none(), st.booleans(), st.integers(-2**40, 2**40), st.floats(),

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import io
 import json
-from pathlib import Path
 
 import numpy as np
 import onnx
@@ -25,9 +24,7 @@ from facegraph.plugins.training.stage1 import Stage1, resolve
 from facegraph.plugins.training.trainer import DataOptions, DataSet, make_dataset
 from tests.fakes.maya_render import rendering_maya_server
 from tests.plugins.face_support import model_ready
-
-FACS50 = Path(__file__).resolve().parents[3] / "graphs" / "rigs" / "facs50" / "rig.yaml"
-
+from tests.support import FACS50, REPO
 
 @pytest.fixture(scope="module", autouse=True)
 def model():
@@ -284,7 +281,7 @@ def test_ablation_benchmark_prints_every_setting_as_json(trained, capsys):
     import importlib.util
 
     folder, _, _ = trained
-    path = Path(__file__).resolve().parents[3] / "benchmarks" / "ablation.py"
+    path = REPO / "benchmarks" / "ablation.py"
     spec = importlib.util.spec_from_file_location("ablation", path)
     ablation = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(ablation)
@@ -315,7 +312,7 @@ def test_a_graph_on_a_folder_of_renders_reproduces_rig_eval(trained, rig, tmp_pa
     for i, w in enumerate(drawn):
         cv2.imwrite(str(folder / f"{i:03d}.png"), renderer.render(w))
     cv2.imwrite(str(tmp_path / "neutral.png"), renderer.render(np.zeros(len(rig.names), np.float32)))
-    monkeypatch.chdir(Path(__file__).resolve().parents[3])
+    monkeypatch.chdir(REPO)
     result = load_graph("graphs/stills_to_rig.yaml", [f"src.path={folder}", f"rig.model={out}",
                                                       f"expr.neutral_image={tmp_path / 'neutral.png'}",
                                                       f"out.path={tmp_path / 'w.jsonl'}"]).run()
