@@ -21,6 +21,8 @@ import numpy as np
 
 from facegraph.engine.inference import Model
 
+from . import bundle
+from . import mirror as pairing
 from .blazeface import Detection
 from .crops import NormRect, detection_roi, image_to_tensor, landmarks_roi, project_from_roi
 from .nms import iou_matrix
@@ -83,6 +85,15 @@ class FaceMesh:
         logit = float(np.ravel(outputs[1])[0])
         presence = 1.0 / (1.0 + math.exp(-min(max(logit, -80.0), 80.0)))
         return project_from_roi(raw, roi, w, h), presence
+
+
+def load_face_mesh(model: str, threads: int, backend: str, mirror: bool = False, beside: bool = False) -> FaceMesh:
+    """The landmark model of bundle `model` as a FaceMesh, reading each crop flipped too with `mirror`, that
+    reading on a model instance and thread of its own with `beside`. ValueError (only) when the bundle's
+    canonical face has no left-right pairing."""
+    pairs = pairing.mirror_index(model) if mirror else None
+    second = bundle.load(model, bundle.LANDMARKS, threads, backend) if mirror and beside else None
+    return FaceMesh(bundle.load(model, bundle.LANDMARKS, threads, backend), pairs, second)
 
 
 @dataclass(frozen=True)

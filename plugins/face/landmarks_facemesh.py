@@ -38,8 +38,8 @@ from . import bundle
 from .blazeface import BlazeFace, Detection
 from .common import LANDMARK_SET, backend_field, model_field, resolve_running_mode, running_mode_field, threads_field
 from .crops import check_frame
-from .facemesh import FaceMesh, FaceTracker
-from .mirror import mirror_index, usable_cores
+from .facemesh import FaceTracker, load_face_mesh
+from .mirror import usable_cores
 
 
 class FaceMeshNode(Node):
@@ -74,16 +74,13 @@ class FaceMeshNode(Node):
         c = self.config
         video = resolve_running_mode(c, ctx) == "video"
         try:
-            pairs = mirror_index(c.model) if c.mirror else None
+            # with a second core, the flipped reading runs beside the other: a frame waits for one reading
+            # (threads 0 already gives each reading every core)
+            mesh = load_face_mesh(c.model, c.threads, c.backend, c.mirror, beside=c.threads > 0 and usable_cores() > 1)
         except ValueError as exc:   # a bundle whose canonical face is not left-right symmetric
             raise NodeError(f"config 'mirror': {exc}") from None
-        # with a second core, the flipped reading runs beside the other: a frame waits for one reading
-        # (threads 0 already gives each reading every core)
-        beside = (bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend)
-                  if c.mirror and c.threads > 0 and usable_cores() > 1 else None)
-        self.tracker = FaceTracker(FaceMesh(bundle.load(c.model, bundle.LANDMARKS, c.threads, c.backend), pairs,
-                                            beside),
-                                   c.max_faces, c.min_presence, c.tracking and video, smoothing=c.smoothing and video)
+        self.tracker = FaceTracker(mesh, c.max_faces, c.min_presence, c.tracking and video,
+                                   smoothing=c.smoothing and video)
         # loaded here, not on the first frame, so a live graph's first frame is not late
         self._detector = None if "faces" in ctx.connected else BlazeFace(
             bundle.load(c.model, bundle.DETECTOR, c.threads, c.backend), c.min_score, max_faces=c.max_faces)

@@ -23,8 +23,7 @@ from . import bundle
 from .blazeface import BlazeFace
 from .blendshapes import Blendshapes
 from .crops import check_frame
-from .facemesh import FaceMesh, FaceTracker
-from .mirror import mirror_index
+from .facemesh import FaceTracker, load_face_mesh
 from .geometry import parse_canonical_face
 from .pose import PoseSolver
 from facegraph.engine.regressor import FaceInput, Regressor
@@ -48,11 +47,8 @@ class FaceLandmarker:
                  smoothing: bool = True, backend: str = "auto", regressor: Regressor | None = None,
                  mirror: bool = False, mirror_beside: bool = False):
         self.detector = BlazeFace(bundle.load(model, bundle.DETECTOR, threads, backend), min_score, max_faces=max_faces)
-        pairs = mirror_index(model) if mirror else None
         # mirror_beside: the flipped reading on a thread of its own, with a second model instance (FaceMesh)
-        beside = bundle.load(model, bundle.LANDMARKS, threads, backend) if mirror and mirror_beside else None
-        self.tracker = FaceTracker(FaceMesh(bundle.load(model, bundle.LANDMARKS, threads, backend), pairs, beside),
-                                   max_faces,
+        self.tracker = FaceTracker(load_face_mesh(model, threads, backend, mirror, mirror_beside), max_faces,
                                    min_presence, tracking, smoothing=smoothing)
         self.blendshapes = Blendshapes(bundle.load(model, bundle.BLENDSHAPES, threads, backend)) if blendshapes else None
         self.pose = PoseSolver(parse_canonical_face(bundle.member(model, bundle.GEOMETRY))) if pose else None

@@ -167,12 +167,12 @@ def test_a_mapper_trained_on_mirrored_readings_warns_once_when_fed_plain_ones(ca
 
 
 def test_a_bundle_without_a_mirror_pairing_is_a_one_line_start_error(monkeypatch):
-    import facegraph.plugins.face.landmarks_facemesh as node_module
+    import facegraph.plugins.face.mirror as pairing
 
     def asymmetric(model=""):
         raise ValueError("the canonical face's mirror pairing is not one-to-one")
 
-    monkeypatch.setattr(node_module, "mirror_index", asymmetric)
+    monkeypatch.setattr(pairing, "mirror_index", asymmetric)
     nodes = [source("src", [portrait()], "Frame"),
              {"id": "mesh", "type": "landmarks.facemesh", "inputs": {"frame": "src.out"}, "config": {"mirror": True}}]
     from facegraph.engine.runtime import StartError
