@@ -121,8 +121,9 @@ class GeometryRegressor(Regressor):
             self._load_calibration()
         if self.fixed is None and c.neutral_image:
             try:   # both readings at start: whichever the landmarks come with, no frame waits for a read
-                self.fixed = ("image", CanonicalFrame(neutral_from_image(c.neutral_image, c.model)))
-                self._image_mirrored = CanonicalFrame(neutral_from_image(c.neutral_image, c.model, mirror=True))
+                once, averaged = neutral_readings(c.neutral_image, c.model)
+                self.fixed = ("image", CanonicalFrame(once))
+                self._image_mirrored = CanonicalFrame(averaged)
             except ValueError as exc:
                 raise NodeError(f"config 'neutral_image': {exc}") from None
         if c.osc_port is not None:
@@ -239,19 +240,29 @@ class GeometryRegressor(Regressor):
             self.trigger.close()
 
 
-def neutral_from_image(path: str, model: str = "", mirror: bool = False) -> np.ndarray:
-    """(478, 3) pixel landmarks of the face in an image file (IMAGE mode, `mirror` averaging as the face
-    mesh node's); ValueError when unreadable or faceless."""
+def neutral_readings(path: str, model: str = "") -> tuple[np.ndarray, np.ndarray]:
+    """(read once, mirror-averaged): the (478, 3) pixel landmarks of the face in an image file, in IMAGE mode,
+    both ways the face mesh node reads; one image read and one set of models. ValueError when unreadable
+    or faceless."""
     from facegraph.plugins.sources.image import read_image
 
+    from . import mirror as pairing
+    from .facemesh import FaceMesh
     from .pipeline import FaceLandmarker
 
     image = read_image(path) if path else None
     if image is None:
         raise ValueError(f"cannot read an image from {path!r}")
-    faces = FaceLandmarker(model, threads=1, tracking=False, blendshapes=False, pose=False,
-                           mirror=mirror).process(image)
-    if not faces:
-        raise ValueError(f"{path}: no face found in the neutral image")
     h, w = image.shape[:2]
-    return faces[0].landmarks * np.array([w, h, w], np.float32)
+    landmarker = FaceLandmarker(model, threads=1, tracking=False, blendshapes=False, pose=False)
+
+    def reading() -> np.ndarray:
+        faces = landmarker.process(image)
+        if not faces:
+            raise ValueError(f"{path}: no face found in the neutral image")
+        return faces[0].landmarks * np.array([w, h, w], np.float32)
+
+    once = reading()
+    # the same landmark model, now also reading the flipped crop (in turn: one thread here)
+    landmarker.tracker.mesh = FaceMesh(landmarker.tracker.mesh.model, pairing.mirror_index(model))
+    return once, reading()
