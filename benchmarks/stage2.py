@@ -3,12 +3,15 @@
     .venv/bin/python benchmarks/stage2.py [--rig graphs/rigs/facs50/rig.yaml] [--samples 20000]
         [--dense-samples 3500] [--eval-samples 1000] [--data saved.npz]
 
-One data set rendered once with `regressor.geometry` + `scores: true` holds, per sample, the
-landmark offsets and MediaPipe's 52 blendshape scores of the same face reading, so the three
-stage-1 choices train on identical samples:
+One data set rendered once with `regressor.appearance` + `scores: true` holds, per sample, the
+landmark offsets, the appearance values (HOG of the aligned crop minus the neutral's) and
+MediaPipe's 52 blendshape scores of the same face reading, so the stage-1 choices train on
+identical samples:
 - `blendshapes`: the 52 scores (regressor.blendshapes);
 - `geometry`: the 1,434 aligned landmark offsets (regressor.geometry);
-- `geometry+scores`: both (regressor.geometry with scores: true).
+- `geometry+scores`: both (regressor.geometry with scores: true);
+- `appearance`: the offsets and the 1,764 appearance values (regressor.appearance).
+Training renders are on varied people (`--people`, as `rig train`; 0: the rig's own face).
 and each stage 1 feeds the mapper kinds of `rig train --mapper`: `mlp` (the paper's network on the
 coefficients), `solve` (the blendshape solve alone, plugins/training/blend_solve.py) and
 `solve+mlp` (the solve feeding the network, the default); rows are named `STAGE1/MAPPER`.
@@ -20,6 +23,10 @@ Sections:
   `--dense-samples` samples, MAE against the per-shape median (the paper: 0.07);
 - `turned_head`: the best sparse mapper on fresh frontal renders and on renders with the head turned
   15 degrees (yaw), and the cost of the generic neutral (no reference) against the rig's neutral.
+- `performers` (with `--performers N`): the sparse mappers on faces other than the rig, 300 (`--per-performer`)
+  frontal expressions each, each read against its own neutral: for ict52 with `--identities`
+  (ict_identities.npz beside ict_facekit.npz), people of the FaceKit's identity model at coefficients
+  drawn in +-3; otherwise varied people (rigs/people.py) of a seed stream training never draws;
 - `rename_baseline` (rigs whose shapes carry `arkit:` names): what a user gets without stage 2,
   `mapper.rename` of the 52 scores onto the rig's names (each shape takes its first ARKit
   score, so browInnerUp and cheekPuff feed both sides; clamped to [0, 1]), on the same held-out
@@ -41,15 +48,20 @@ import numpy as np
 from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.rigs.view import View
 from facegraph.plugins.face.blendshapes import NAMES as SCORE_NAMES
+from facegraph.plugins.rigs.people import PERFORMER_STREAM
+from facegraph.plugins.training.dataset import PeopleSpec, build_features
 from facegraph.plugins.training.trainer import (DataOptions, DataSet, TrainOptions, error_report, fit, make_dataset,
-                                                split)
+                                                split, stage1_info)
 
 ROOT = Path(__file__).resolve().parents[1]
 OFFSETS = 1434
-VARIANTS = {"blendshapes": slice(OFFSETS, None), "geometry": slice(0, OFFSETS), "geometry+scores": slice(None)}
-# (stage 1, mapper kind) pairs compared; the first version was blendshapes/mlp, the default is geometry/solve+mlp
+LOOKS = OFFSETS + 1764
+VARIANTS = {"blendshapes": slice(LOOKS, None), "geometry": slice(0, OFFSETS),
+            "geometry+scores": np.r_[0:OFFSETS, LOOKS:LOOKS + 52], "appearance": slice(0, LOOKS)}
+# (stage 1, mapper kind) pairs compared; the first version was blendshapes/mlp
 ROWS = (("blendshapes", "mlp"), ("geometry", "mlp"), ("geometry+scores", "mlp"),
-        ("geometry", "solve"), ("geometry", "solve+mlp"), ("geometry+scores", "solve+mlp"))
+        ("geometry", "solve"), ("geometry", "solve+mlp"), ("geometry+scores", "solve+mlp"),
+        ("appearance", "solve"), ("appearance", "solve+mlp"))
 
 
 def subset(data: DataSet, columns: slice) -> DataSet:
@@ -75,8 +87,74 @@ def load_saved(path: str, mirror: bool) -> DataSet:
 
 
 def data_options(args, **changes) -> DataOptions:
-    return DataOptions(regressor="geometry", regressor_config={"scores": True}, workers=args.workers,
+    changes.setdefault("people", args.people)
+    return DataOptions(regressor="appearance", regressor_config={"scores": True}, workers=args.workers,
                        progress=not args.quiet, mirror=args.mirror, **changes)
+
+
+def identity_people(rig, args) -> PeopleSpec:
+    """ict52's performers: the FaceKit identity model's modes cut to the rig's vertices, coefficients in +-3."""
+    sys.path.insert(0, str(ROOT / "graphs" / "rigs" / "ict52"))
+    import generate
+
+    cache = Path(args.identities).with_suffix("").name + f"_on_{rig.name}.npz"
+    path = Path(os.environ.get("TMPDIR", "/tmp")) / cache
+    if not path.exists():
+        modes, neutral = generate.identity_modes(Path(args.identities).with_name("ict_facekit.npz"),
+                                                 Path(args.identities))
+        if neutral.shape != rig.geometry().neutral.shape or np.abs(neutral - rig.geometry().neutral).max() > 1e-3:
+            sys.exit(f"benchmarks: {args.identities}: the FaceKit cut does not give {rig.name}'s vertices")
+        np.savez(path, modes=modes)
+    rng = np.random.default_rng(0x1D)
+    rows = tuple(tuple(float(c) for c in rng.uniform(-3, 3, 7)) for _ in range(args.performers))
+    return PeopleSpec(group=args.per_performer, modes=str(path), coefficients=rows)
+
+
+def performer_sets(rig, args) -> tuple[DataSet, np.ndarray, dict]:
+    """The performers' frontal samples, the person of each row, and who they are."""
+    n = args.performers * args.per_performer
+    options = data_options(args, samples=n, seed=2_000_003, augment=False, people=1.0,
+                           people_stream=PERFORMER_STREAM, people_group=args.per_performer, max_active=3)
+    if args.identities:
+        people = identity_people(rig, args)
+        options = replace(options, people=0.0)
+        from facegraph.plugins.training.sampling import sample_weights
+        info = stage1_info(options)
+        sampled = sample_weights(rig.names, rig.rules, n, options.seed, max_active=options.max_active,
+                                 threshold=rig.threshold)
+        feats = build_features(rig, sampled.weights, info, "builtin", options.size, options.workers, "",
+                               people=people, mirror=args.mirror)
+        data = DataSet(sampled.weights[feats.found], feats.features[feats.found], sampled.drawn, sampled.rejected,
+                       feats.dropped)
+        who = {"kind": "ICT FaceKit identity modes 3-9, coefficients U(-3, 3)",
+               "coefficients": [list(r) for r in people.coefficients], "expressions": "1-3 active shapes"}
+        person = np.arange(n)[feats.found] // args.per_performer
+    else:
+        data = make_dataset(rig, options)
+        geometry = rig.geometry()
+        spec = PeopleSpec(1.0, args.per_performer, PERFORMER_STREAM)
+        who = {"kind": "varied people (rigs/people.py), performer stream",
+               "moved": [spec.person(geometry, k).moved(geometry) for k in range(args.performers)]}
+        person = data.meta["kept"] // args.per_performer
+    return data, person, who
+
+
+def performer_scores(rig, models: dict, data: DataSet, person: np.ndarray, count: int) -> dict:
+    out = {}
+    for name, model in models.items():
+        pred = np.clip(model.predict(data.features[:, VARIANTS[name.split("/")[0]]]), 0, 1)
+        per = [error_report(pred[person == k], data.weights[person == k], rig.names, rig.threshold)
+               for k in range(count)]
+        out[name] = {"mae": [p["mae"] for p in per], "mae_active": [p["mae_active"] for p in per],
+                     "mae_inactive": [p["mae_inactive"] for p in per]}
+    if any(shape.arkit for shape in rig.shapes):
+        scores = np.hstack([data.features[:, LOOKS:], np.zeros((len(data.weights), 1), np.float32)])
+        index = [SCORE_NAMES.index(shape.arkit[0]) if shape.arkit else -1 for shape in rig.shapes]
+        renamed = np.clip(scores[:, index], 0, 1)
+        per = [error_report(renamed[person == k], data.weights[person == k], rig.names, rig.threshold)
+               for k in range(count)]
+        out["rename_baseline"] = {"mae": [p["mae"] for p in per], "mae_active": [p["mae_active"] for p in per]}
+    return out
 
 
 def compare(rig, data: DataSet, options: TrainOptions) -> tuple[dict, dict]:
@@ -112,6 +190,13 @@ def main() -> int:
     parser.add_argument("--save-frontal-data", help="save the frontal data set here")
     parser.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=True,
                         help="face mesh mirror averaging, as `rig train` (default on)")
+    parser.add_argument("--people", type=float, default=1.0,
+                        help="training renders on varied people of this strength, as rig train (0: the rig's face)")
+    parser.add_argument("--performers", type=int, default=0, help="also score the mappers on this many other people")
+    parser.add_argument("--per-performer", type=int, default=300, help="frontal expressions per performer")
+    parser.add_argument("--identities", help="ict_identities.npz: performers of the ICT FaceKit (ict52)")
+    parser.add_argument("--skip", nargs="*", default=[], choices=("dense", "turned_head"),
+                        help="sections to leave out")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args()
     rig = load_rig(args.rig)
@@ -146,14 +231,19 @@ def main() -> int:
         renamed = np.clip(scores[:, index], 0, 1)
         out["rename_baseline"] = summary(error_report(renamed, sparse.weights[test], rig.names, rig.threshold))
 
-    if args.dense_samples:
+    if args.performers:
+        perf, person, who = performer_sets(rig, args)
+        out["performers"] = {"who": who, "per_performer": args.per_performer, "used": len(perf.weights),
+                             **performer_scores(rig, models, perf, person, args.performers)}
+
+    if args.dense_samples and "dense" not in args.skip:
         drawn = int(round(args.dense_samples / (1 - options.val_fraction - options.test_fraction)))
         dense = make_dataset(rig, data_options(args, samples=drawn, sampling="dense", seed=11))
         out["dense"], _ = compare(rig, dense, options)
         out["dense"]["samples"] = {"drawn": drawn, "train": args.dense_samples, "no_face": dense.dropped,
                                    "paper": {"mae": 0.07, "trivial": 0.25}}
 
-    if args.eval_samples:
+    if args.eval_samples and "turned_head" not in args.skip:
         fresh = dict(samples=args.eval_samples, seed=1_000_003)
         frontal = make_dataset(rig, data_options(args, **fresh))
         turned = make_dataset(rig, data_options(args, **fresh, view=View(yaw=15)))
@@ -161,7 +251,8 @@ def main() -> int:
         out["turned_head"] = {name: {"frontal": score(models[name], frontal, name, rig),
                                      "yaw_15": score(models[name], turned, name, rig),
                                      "frontal_generic_neutral": score(models[name], generic, name, rig)}
-                              for name in ("geometry/solve+mlp", "geometry/solve", "geometry/mlp", "blendshapes/mlp")}
+                              for name in ("appearance/solve+mlp", "appearance/solve", "geometry/solve+mlp",
+                                           "geometry/solve", "geometry/mlp", "blendshapes/mlp")}
     out["machine"]["load_average_end"] = os.getloadavg()
     json.dump(out, sys.stdout, indent=1)
     print()

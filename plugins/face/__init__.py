@@ -22,8 +22,9 @@ def facegraph_node_types():
 def facegraph_regressors():
     """This family's stage-1 regressors; imported here, not at package import, so that a module of
     the family can import another family's module without a cycle."""
+    from .regressor_appearance import AppearanceRegressor
     from .regressor_blendshapes import BlendshapesRegressor
     from .regressor_deep3d import Deep3DRegressor
     from .regressor_geometry import GeometryRegressor
     from .regressor_tddfa import TddfaRegressor
-    return [BlendshapesRegressor, Deep3DRegressor, GeometryRegressor, TddfaRegressor]
+    return [AppearanceRegressor, BlendshapesRegressor, Deep3DRegressor, GeometryRegressor, TddfaRegressor]

@@ -109,10 +109,15 @@ class GeometryRegressor(Regressor):
         self.generic = CanonicalFrame(generic_neutral(c.model))
         self.fixed: tuple[str, CanonicalFrame] | None = None
         self._image_mirrored: CanonicalFrame | None = None   # neutral_image read with mirror averaging
+        # a subclass's neutral-referenced extra values (look()): the fixed neutral's, and the mirrored image's
+        self.fixed_look: np.ndarray | None = None
+        self._image_mirrored_look: np.ndarray | None = None
         self._captured_mirrored: bool | None = None   # how the captured neutral's faces were read
         self._warned_reading = False
         self.estimates: dict[int, tuple[NeutralEstimate, CanonicalFrame | None]] = {}
+        self.look_estimates: dict[int, NeutralEstimate] = {}
         self.capturing: list[np.ndarray] | None = [] if c.capture else None
+        self.capturing_looks: list[np.ndarray] = []
         self.folder = store.calibrations_dir(c.dir)
         self.scores = Blendshapes(bundle.load(c.model, bundle.BLENDSHAPES, c.threads, c.backend)) if c.scores else None
         self.pose = HeadPose(c.model) if c.pose else None
@@ -121,9 +126,11 @@ class GeometryRegressor(Regressor):
             self._load_calibration()
         if self.fixed is None and c.neutral_image:
             try:   # both readings at start: whichever the landmarks come with, no frame waits for a read
-                once, averaged = neutral_readings(c.neutral_image, c.model)
+                once, averaged, image = neutral_readings(c.neutral_image, c.model)
                 self.fixed = ("image", CanonicalFrame(once))
                 self._image_mirrored = CanonicalFrame(averaged)
+                self.fixed_look = self.look(image, once)
+                self._image_mirrored_look = self.look(image, averaged)
             except ValueError as exc:
                 raise NodeError(f"config 'neutral_image': {exc}") from None
         if c.osc_port is not None:
@@ -148,15 +155,45 @@ class GeometryRegressor(Regressor):
             if store.calibration_path(self.folder, self.config.calibration).exists():
                 raise NodeError(str(exc)) from None
             return  # not captured yet: the other references apply until a capture
-        if tuple(saved.names) != OFFSET_NAMES:
+        names = tuple(saved.names)
+        extra = names[len(OFFSET_NAMES):]   # regressor.appearance's capture: the look follows (ignored here)
+        if names[:len(OFFSET_NAMES)] != OFFSET_NAMES or (self.look_names and extra not in ((), self.look_names)):
             raise NodeError(f"calibration '{saved.name}' holds {len(saved.names)} values of another stream "
-                            f"({saved.stream or 'unknown'}), not a neutral face of regressor.geometry")
-        self.fixed = ("captured", CanonicalFrame(np.asarray(saved.neutral).reshape(POINTS, 3)))
+                            f"({saved.stream or 'unknown'}), not a neutral face of {self.name_of_node}")
+        values = np.asarray(saved.neutral)
+        self.fixed = ("captured", CanonicalFrame(values[:len(OFFSET_NAMES)].reshape(POINTS, 3)))
+        if self.look_names and len(names) > len(OFFSET_NAMES):
+            self.fixed_look = values[len(OFFSET_NAMES):].astype(np.float32)
+        elif self.look_names:   # a neutral captured by regressor.geometry: its look is estimated meanwhile
+            log.warning("%s: calibration '%s' holds the neutral's landmarks only; capture it again with this "
+                        "node for its appearance (until then: %s)", self.label, saved.name,
+                        "estimated from the stream" if self._estimating() else "none")
         self._captured_mirrored = MIRRORED_STREAM in (saved.stream or "")   # captures before mirror: read once
 
+    # --- extra values read against the neutral (regressor.appearance); none here ---------------
+    look_names: tuple[str, ...] = ()
+    name_of_node = "regressor.geometry"
+
+    def look(self, frame: np.ndarray | None, points: np.ndarray) -> np.ndarray | None:
+        """The values a subclass reads from the image besides the landmarks (None: none)."""
+        return None
+
     def use_neutral(self, face: FaceInput) -> None:
-        """The rig's neutral render as the reference (training data, `rig eval`)."""
+        """The rig's neutral render (or a person's, in the same view) as the reference (training, `rig eval`)."""
         self.fixed = ("rig", CanonicalFrame(face.landmarks.points))
+        self.fixed_look = self.look(face.frame, face.landmarks.points)
+
+    def look_reference(self, label: str, track_id: int, mirrored: bool, own: np.ndarray) -> np.ndarray:
+        """The neutral's look for the reference `label`; `own` (the face's) when there is none: no change."""
+        if label == "image" and mirrored and self._image_mirrored_look is not None:
+            return self._image_mirrored_look
+        if label in ("image", "captured", "rig") and self.fixed_look is not None:
+            return self.fixed_look
+        if label in ("estimated", "captured") and track_id in self.look_estimates:
+            current = self.look_estimates[track_id].current()
+            if current is not None:
+                return current
+        return own
 
     def reference(self, track_id: int, mirrored: bool = False) -> tuple[str, CanonicalFrame]:
         if self.fixed is not None:
@@ -172,16 +209,21 @@ class GeometryRegressor(Regressor):
     def run(self, face: FaceInput) -> FaceExpression:
         points = check_points(face.landmarks.points)
         if self.trigger is not None and self.trigger.take():
-            self.capturing = []
+            self.capturing, self.capturing_looks = [], []
             log.info("%s: capturing the neutral face: hold still for %d frames", self.label, self.config.frames)
-        if self.capturing is not None or (self.fixed is None and self._estimating()):
+        look = self.look(face.frame, points) if self.look_names else None
+        if self.capturing is not None or ((self.fixed is None or (look is not None and self.fixed_look is None))
+                                          and self._estimating()):
             if self.capturing is not None:
                 self._captured_mirrored = face.landmarks.mirrored
-            self._observe(face.track_id, self.generic.align(points)[0])
+            self._observe(face.track_id, self.generic.align(points)[0], look)
         label, reference = self.reference(face.track_id, face.landmarks.mirrored)
         if label == "captured":
             self._check_capture_reading(face.landmarks.mirrored)
         values = (reference.offsets(points) * PERCENT).reshape(-1)
+        if look is not None:
+            neutral_look = self.look_reference(label, face.track_id, face.landmarks.mirrored, look)
+            values = np.concatenate([values, look - neutral_look])
         if self.scores is not None:
             values = np.concatenate([values, self.scores.scores(points)])
         meta = {"neutral": label, "mirrored": face.landmarks.mirrored}
@@ -202,13 +244,19 @@ class GeometryRegressor(Regressor):
                     "%s it: capture the neutral again with this graph", self.label, self.config.calibration,
                     "with" if self._captured_mirrored else "without", "with" if mirrored else "without")
 
-    def _observe(self, track_id: int, aligned: np.ndarray) -> None:
+    def _observe(self, track_id: int, aligned: np.ndarray, look: np.ndarray | None = None) -> None:
         """Feed a capture in progress, or the track's running estimate."""
         if self.capturing is not None:
             self.capturing.append(aligned)
+            if look is not None:
+                self.capturing_looks.append(look)
             if len(self.capturing) >= self.config.frames:
                 self._finish_capture()
             return
+        if look is not None:
+            if track_id not in self.look_estimates and len(self.look_estimates) >= MAX_TRACKS:
+                self.look_estimates.pop(next(iter(self.look_estimates)))
+            self.look_estimates.setdefault(track_id, NeutralEstimate()).add(look)
         if track_id not in self.estimates:
             if len(self.estimates) >= MAX_TRACKS:
                 self.estimates.pop(next(iter(self.estimates)))
@@ -225,9 +273,16 @@ class GeometryRegressor(Regressor):
         self.capturing = None
         self._warned_reading = False
         self.fixed = ("captured", CanonicalFrame(neutral))
-        flat = tuple(float(v) for v in neutral.reshape(-1))
+        values = neutral.reshape(-1)
         stream = "Landmarks[mediapipe.478] aligned to the generic face"
-        calibration = store.Calibration(self.config.calibration, OFFSET_NAMES, flat, flat, self.config.frames,
+        names = OFFSET_NAMES
+        if self.capturing_looks:
+            self.fixed_look = np.median(np.stack(self.capturing_looks), axis=0).astype(np.float32)
+            values = np.concatenate([values, self.fixed_look])
+            names, stream = OFFSET_NAMES + self.look_names, stream + ", and its appearance"
+        self.capturing_looks = []
+        flat = tuple(float(v) for v in values)
+        calibration = store.Calibration(self.config.calibration, names, flat, flat, self.config.frames,
                                         stream + MIRRORED_STREAM if self._captured_mirrored else stream)
         try:
             path = store.save(calibration, self.folder)
@@ -240,10 +295,10 @@ class GeometryRegressor(Regressor):
             self.trigger.close()
 
 
-def neutral_readings(path: str, model: str = "") -> tuple[np.ndarray, np.ndarray]:
-    """(read once, mirror-averaged): the (478, 3) pixel landmarks of the face in an image file, in IMAGE mode,
-    both ways the face mesh node reads; one image read and one set of models. ValueError when unreadable
-    or faceless."""
+def neutral_readings(path: str, model: str = "") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(read once, mirror-averaged, the image): the (478, 3) pixel landmarks of the face in an image file, in
+    IMAGE mode, both ways the face mesh node reads; one image read and one set of models. ValueError when
+    unreadable or faceless."""
     from facegraph.plugins.sources.image import read_image
 
     from . import mirror as pairing
@@ -265,4 +320,4 @@ def neutral_readings(path: str, model: str = "") -> tuple[np.ndarray, np.ndarray
     once = reading()
     # the same landmark model, now also reading the flipped crop (in turn: one thread here)
     landmarker.tracker.mesh = FaceMesh(landmarker.tracker.mesh.model, pairing.mirror_index(model))
-    return once, reading()
+    return once, reading(), image

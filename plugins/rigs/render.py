@@ -160,8 +160,10 @@ class Renderer:
         length = np.linalg.norm(normals, axis=1, keepdims=True)
         return normals / np.maximum(length, 1e-12)
 
-    def render_vertices(self, vertices: np.ndarray, view: View = FRONTAL) -> np.ndarray:
-        """Render already deformed vertices (V, 3), seen under `view` (head rotation, framing, light)."""
+    def render_vertices(self, vertices: np.ndarray, view: View = FRONTAL, colors: np.ndarray | None = None
+                        ) -> np.ndarray:
+        """Render already deformed vertices (V, 3), seen under `view` (head rotation, framing, light);
+        `colors` (V, 3) in [0, 1] replace the rig's vertex colours (another person: people.py)."""
         size = self.size
         if view.rotates:
             vertices = view.rotate(vertices, self.pivot)
@@ -175,7 +177,7 @@ class Renderer:
             background = (np.clip(np.asarray(view.background, np.float32), 0, 1) * 255).astype(np.uint8)[::-1]
         lambert = np.clip(raster.vertex_normals(vertices, self._triangles) @ light, 0, 1) * view.light_intensity
         shade = lambert * (1 - ambient) + ambient
-        vertex_bgr = (self.geometry.colors * shade[:, None])[:, ::-1] * 255   # BGR, 0..255
+        vertex_bgr = ((self.geometry.colors if colors is None else colors) * shade[:, None])[:, ::-1] * 255   # BGR, 0..255
         return raster.shade(points, self._triangles, vertex_bgr, background, size)
 
     def render(self, weights: np.ndarray | Sequence[float], view: View = FRONTAL) -> np.ndarray:

@@ -106,6 +106,13 @@ def train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-augment", action="store_true",
                         help="render every sample frontal (default: 3 in 4 samples get a random head turn, "
                              "framing, light and background)")
+    parser.add_argument("--people", type=float, default=None, metavar="STRENGTH",
+                        help="render each sample on a varied person (face shape and colouring; 4 samples per "
+                             "person and view) read against that person's neutral: 1 (the default with the "
+                             "builtin renderer) is about the spread of real faces, 0 the rig's own face only")
+    parser.add_argument("--performers", type=int, default=3, metavar="N",
+                        help="the report also scores the mapper on N held-out varied people, 100 frontal "
+                             "expressions each (default 3; 0: none)")
     parser.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=None,
                         help="the face mesh also reads each render flipped left-right and averages (default; "
                              "graphs then set landmarks.facemesh mirror: true); --no-mirror: one reading, "
@@ -136,6 +143,9 @@ def eval_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=None,
                         help="read the renders with the face mesh's mirror averaging, or not (default: as the "
                              "mapper's training renders were read, from its metadata)")
+    parser.add_argument("--people", type=float, default=0.0, metavar="STRENGTH",
+                        help="score on varied people of a seed stream training never draws (e.g. 1), each read "
+                             "against their own neutral; default 0: the rig's own face")
     parser.add_argument("--neutral", choices=("rig", "generic"), default="rig",
                         help="regressor.geometry's reference: rig (default), the rig's neutral render as in "
                              "training; generic: the generic face a still gets with no reference (its cost)")
@@ -188,6 +198,7 @@ def train(args: argparse.Namespace) -> int:
     rig = load_rig(args.rig)
     options = TrainOptions(**_common(args), augment=not args.no_augment, out=args.out, report=args.report, data=args.data,
                            save_data=args.save_data, mapper=args.mapper, mirror=args.mirror, hidden=args.hidden, activation=args.activation,
+                           people=args.people, performers=args.performers,
                            clamp=not args.no_clamp, clamp_gradient=args.clamp_gradient, epochs=args.epochs,
                            patience=args.patience, learning_rate=args.learning_rate, batch_size=args.batch_size)
     report = train_rig(rig, options)
@@ -200,12 +211,15 @@ def train(args: argparse.Namespace) -> int:
 def evaluate(args: argparse.Namespace) -> int:
     from facegraph.plugins.rigs.rig import load_rig
 
+    from facegraph.plugins.rigs.people import PERFORMER_STREAM
+
     from .trainer import EvalOptions, evaluate as run_eval
 
     _check(args)
     rig = load_rig(args.rig)
     report = run_eval(rig, args.mapper, EvalOptions(**_common(args), augment=args.augment, view=view_from_args(args),
-                                                    neutral=args.neutral, mirror=args.mirror, json=args.json))
+                                                    neutral=args.neutral, mirror=args.mirror, json=args.json,
+                                                    people=args.people, people_stream=PERFORMER_STREAM))
     json.dump({k: v for k, v in report.items()}, sys.stdout, indent=1)
     print()
     print(_summary(report), file=sys.stderr)

@@ -15,6 +15,11 @@ Routes:
   2-worker pool, but it skips the face mesh model's own reading of each expression, and its
   mappers do not transfer well to real images (README "The geometric fast path").
 - `maya`: Maya sets the weights and renders each sample (maya_render.py); stage 1 runs here.
+
+With `people` (route builtin, `rig train --people`), sample k is rendered on person k // group
+(rigs/people.py: a varied face shape and colouring, or a performer of an identity model) and read
+against that person's own neutral rendered in the sample's view; the neutral is read again
+whenever the person or the view changes.
 """
 
 from __future__ import annotations
@@ -28,10 +33,52 @@ import numpy as np
 
 from facegraph.engine.errors import FacegraphError
 
+from facegraph.plugins.rigs.people import TRAINING_STREAM
+from facegraph.plugins.rigs.view import FRONTAL
+
 from .stage1 import Stage1, Stage1Info
 
 ROUTES = ("builtin", "geometric", "maya")
 CHUNK = 32  # samples per pool task: small enough for a live progress line, big enough to amortise IPC
+
+
+@dataclass(frozen=True)
+class PeopleSpec:
+    """Whose face each sample is rendered on: person k // `group` of a seed stream, or of an identity model.
+
+    `strength` scales the shape field and colouring (people.py); `first` numbers the first person.
+    With `modes` (an .npz holding `modes` (K, V, 3) on the rig's vertices) and `coefficients` (one row
+    of K per person), person k's face is the rig's neutral + coefficients[k] @ modes, in the rig's colours.
+    """
+
+    strength: float = 1.0
+    group: int = 4
+    stream: int = TRAINING_STREAM
+    first: int = 0
+    modes: str | None = None
+    coefficients: tuple[tuple[float, ...], ...] | None = None
+
+    def person(self, geometry, index: int):
+        from facegraph.plugins.rigs.people import Person, varied_person
+
+        if self.modes is None:
+            return varied_person(geometry, self.first + index, self.strength, self.stream)
+        modes = _identity_modes(self.modes)
+        if modes.shape[1:] != geometry.neutral.shape:
+            raise FacegraphError(f"{self.modes}: identity modes for {modes.shape[1]} vertices, the rig has "
+                                 f"{len(geometry.neutral)}")
+        row = np.asarray(self.coefficients[index % len(self.coefficients)], np.float32)
+        return Person(np.tensordot(row, modes, 1).astype(np.float32), geometry.colors, f"identity {index}")
+
+
+_MODES: dict = {}
+
+
+def _identity_modes(path: str) -> np.ndarray:
+    if path not in _MODES:
+        with np.load(path, allow_pickle=False) as raw:
+            _MODES[path] = raw["modes"].astype(np.float32)
+    return _MODES[path]
 
 
 @dataclass
@@ -87,11 +134,11 @@ _worker: dict = {}
 
 
 def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str = "rig",
-                 mirror: bool = False) -> None:
+                 mirror: bool = False, people: PeopleSpec | None = None) -> None:
     """Build this worker's renderer and stage 1. A failure is kept and raised by the first task:
     a Pool replaces a worker whose initializer raises, forever, so raising here would hang."""
     try:
-        _build_worker(rig_path, size, info, model, neutral, mirror)
+        _build_worker(rig_path, size, info, model, neutral, mirror, people)
     except Exception as exc:  # any failure: the parent re-raises it from the first chunk
         _worker.clear()
         # as a plain FacegraphError: it must survive pickling back to the parent (ConfigError's does not)
@@ -99,7 +146,8 @@ def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral
         _worker["error"] = FacegraphError(message)
 
 
-def _build_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str, mirror: bool) -> None:
+def _build_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str, mirror: bool,
+                  people: PeopleSpec | None = None) -> None:
     from facegraph.plugins.rigs.render import Renderer
     from facegraph.plugins.rigs.rig import load_rig
 
@@ -107,20 +155,48 @@ def _build_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutra
     rig = load_rig(rig_path)
     renderer = Renderer.for_rig(rig, size)
     stage1 = Stage1(info, model, mirror)
-    if stage1.takes_neutral and neutral == "rig":
+    if stage1.takes_neutral and neutral == "rig":   # with people, each person's replaces it: this checks the framing
         stage1.use_neutral(renderer.render(np.zeros(len(rig.names), np.float32)))  # the rig's own neutral
     _worker["renderer"], _worker["stage1"] = renderer, stage1
+    _worker["people"], _worker["neutral"] = people, neutral
+
+
+def _person_neutral(renderer, stage1, person, view, neutral: str) -> bool:
+    """Read this person's neutral in this view as the reference; False when the tracker finds no face."""
+    if not (stage1.takes_neutral and neutral == "rig"):
+        return True
+    geometry = renderer.geometry
+    image = renderer.render_vertices(geometry.neutral + person.offset, view, colors=person.colors)
+    try:
+        stage1.use_neutral(image)
+    except FacegraphError:
+        return False
+    return True
 
 
 def _render_chunk(task: tuple[int, np.ndarray, list | None]) -> tuple[int, np.ndarray, np.ndarray]:
     start, weights, views = task
     if "error" in _worker:
         raise _worker["error"]
-    renderer, stage1 = _worker["renderer"], _worker["stage1"]
+    renderer, stage1, people = _worker["renderer"], _worker["stage1"], _worker.get("people")
     out = np.full((len(weights), len(stage1.names)), np.nan, np.float32)
     found = np.zeros(len(weights), bool)
+    current, person, usable = None, None, True
     for i, w in enumerate(weights):
-        coefficients = stage1.from_image(renderer.render(w, views[i]) if views else renderer.render(w))
+        view = views[i] if views else FRONTAL
+        if people is not None:
+            index = (start + i) // people.group
+            if current != (index, view):   # a new person or view: its neutral, in this view
+                if current is None or current[0] != index:
+                    person = people.person(renderer.geometry, index)
+                current = (index, view)
+                usable = _person_neutral(renderer, stage1, person, view, _worker["neutral"])
+            if not usable:
+                continue
+            image = renderer.render_vertices(person.deformed(renderer.geometry, w), view, colors=person.colors)
+        else:
+            image = renderer.render(w, view)
+        coefficients = stage1.from_image(image)
         if coefficients is not None:
             out[i], found[i] = coefficients, True
     return start, out, found
@@ -129,7 +205,7 @@ def _render_chunk(task: tuple[int, np.ndarray, list | None]) -> tuple[int, np.nd
 def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "builtin", size: int = 256,
                    workers: int = 2, model: str = "", progress: Callable[[int], None] | None = None,
                    maya=None, views: list | None = None, neutral: str = "rig", engine: str = "local",
-                   address: str | None = None, mirror: bool = False) -> Features:
+                   address: str | None = None, mirror: bool = False, people: PeopleSpec | None = None) -> Features:
     """Stage-1 coefficients for every weight row; `progress(done)` is called as samples finish.
 
     `maya` (route maya) is a MayaRenderer (maya_render.py), already connected. `views` (route
@@ -138,7 +214,8 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
     (training), or "generic", the regressor's own fallback (what a still with no reference gets).
     `engine` "ray" (route builtin): `workers` Ray actors at `address` instead of the process pool,
     the same rows (ray_pool.py). `mirror`: the face mesh also reads each crop flipped and averages
-    (facemesh.py), as landmarks.facemesh with `mirror: true`.
+    (facemesh.py), as landmarks.facemesh with `mirror: true`. `people` (route builtin): whose face
+    each row is rendered on (PeopleSpec), each read against that person's neutral in its view.
     """
     if neutral not in ("rig", "generic"):
         raise FacegraphError(f"--neutral: expected rig or generic, found {neutral!r}")
@@ -148,6 +225,12 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
         raise FacegraphError(f"--renderer: expected one of builtin, geometric, maya; found {route!r}")
     if engine == "ray" and route != "builtin":
         raise FacegraphError(f"--engine ray: runs --renderer builtin only, not {route}")
+    if people is not None and route != "builtin":
+        raise FacegraphError(f"--renderer {route}: renders the rig's own face only (--people needs --renderer builtin)")
+    if people is not None and people.modes is not None and engine == "ray":
+        raise FacegraphError("identity-model performers are rendered by the local pool, not --engine ray")
+    if people is not None and people.group < 1:
+        raise FacegraphError(f"people group: expected at least 1 sample per person, found {people.group}")
     started = time.monotonic()
     n = len(weights)
     features = np.full((n, len(info.names)), np.nan, np.float32)
@@ -162,19 +245,19 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
         from .ray_pool import ray_features
 
         features, found = ray_features(rig, weights, info, size, workers, model, views, neutral, address, report,
-                                       mirror)
+                                       mirror, people)
     elif route == "builtin" and workers > 1 and n > CHUNK:
         tasks = [(s, weights[s:s + CHUNK], views[s:s + CHUNK] if views else None) for s in range(0, n, CHUNK)]
         # spawn, not fork: the parent may hold threads (a test runner, onnxruntime) that fork would copy mid-lock.
         context = multiprocessing.get_context("spawn")
-        with context.Pool(workers, _init_worker, (str(rig.path), size, info, model, neutral, mirror)) as pool:
+        with context.Pool(workers, _init_worker, (str(rig.path), size, info, model, neutral, mirror, people)) as pool:
             done = 0
             for start, out, ok in pool.imap_unordered(_render_chunk, tasks):
                 features[start:start + len(out)], found[start:start + len(out)] = out, ok
                 done += len(out)
                 report(done)
     elif route == "builtin":
-        _init_worker(str(rig.path), size, info, model, neutral, mirror)
+        _init_worker(str(rig.path), size, info, model, neutral, mirror, people)
         for start in range(0, n, CHUNK):
             _, out, ok = _render_chunk((start, weights[start:start + CHUNK],
                                         views[start:start + CHUNK] if views else None))

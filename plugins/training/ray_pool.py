@@ -64,7 +64,7 @@ class RenderActor:
 
     def __init__(self, rig_zip: bytes, rig_file: str, size: int, info: Stage1Info, model: tuple | None,
                  store_model: bytes | None, files: dict, neutral: str,
-                 mirror: bool = False):
+                 mirror: bool = False, people=None):
         from facegraph.engine.batch_ray import install_shipped_model
 
         self.folder = Path(tempfile.mkdtemp(prefix="facegraph-ray-rig-"))
@@ -83,7 +83,7 @@ class RenderActor:
             path.write_bytes(data)
             config[key] = str(path)
         info = dataclasses.replace(info, config=config)
-        dataset._init_worker(str(self.folder / "rig" / rig_file), size, info, model_path, neutral, mirror)
+        dataset._init_worker(str(self.folder / "rig" / rig_file), size, info, model_path, neutral, mirror, people)
 
     def render(self, start: int, weights: np.ndarray, views: list | None):
         return dataset._render_chunk((start, weights, views))
@@ -103,7 +103,7 @@ def _model_bytes(model: str):
 
 def ray_features(rig, weights: np.ndarray, info: Stage1Info, size: int, workers: int, model: str,
                  views: list | None, neutral: str, address: str | None,
-                 report: Callable[[int], None], mirror: bool = False) -> tuple[np.ndarray, np.ndarray]:
+                 report: Callable[[int], None], mirror: bool = False, people=None) -> tuple[np.ndarray, np.ndarray]:
     """(features, found) for every weight row, rendered by `workers` Ray actors."""
     from facegraph.engine.ray_support import connect
 
@@ -126,7 +126,7 @@ def ray_features(rig, weights: np.ndarray, info: Stage1Info, size: int, workers:
 
         def new_actor():
             return actor_class.remote(rig_ref, rig_file, size, info, user_model, model_ref, files_ref, neutral,
-                                      mirror)
+                                      mirror, people)
 
         actors = [new_actor() for _ in range(workers)]
         chunks = [(s, weights[s:s + dataset.CHUNK], views[s:s + dataset.CHUNK] if views else None)

@@ -28,10 +28,13 @@ from .dataset import build_features
 from .export import save_mapper
 from .mlp import MLPConfig, TrainResult, train
 from .progress import Progress
+from .report_picture import write_picture
 from .views_report import condition_report, view_table
 from facegraph.plugins.rigs.view import sample_views
 from .sampling import dense_weights, sample_weights
 from .stage1 import resolve
+from .dataset import PeopleSpec
+from facegraph.plugins.rigs.people import PERFORMER_STREAM, TRAINING_STREAM
 
 DATA_VERSION = 1
 
@@ -64,11 +67,19 @@ class DataOptions:
     # the face mesh also reads each crop flipped and averages (landmarks.facemesh `mirror`): 7-10 % lower
     # error at twice the model's time (docs/benchmarks.md); None (rig eval): as the mapper was trained
     mirror: bool | None = True
+    # other people (rigs/people.py): each sample on a varied face shape and colouring of this strength,
+    # read against that person's neutral in the sample's view (0: the rig's own face)
+    people: float | None = 0.0     # None: 1 with the builtin renderer (which can), else 0
+    people_stream: int = TRAINING_STREAM
+    people_group: int = 4           # samples per person and view (the neutral is read once per group)
 
 
 @dataclass
 class TrainOptions(DataOptions):
     augment: bool = True
+    people: float | None = None
+    performers: int = 3             # held-out varied people the report scores the mapper on (0: none)
+    performer_samples: int = 100
     out: str = "mapper.onnx"
     # solve+mlp: the blendshape solve (blend_solve.py) feeding the paper's MLP; solve: the solve
     # alone; mlp: the paper's MLP on stage 1's coefficients (the first version)
@@ -111,7 +122,7 @@ class DataSet:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         extra = {} if self.views is None else {"views": self.views}
         np.savez_compressed(path, weights=self.weights, features=self.features, **extra,
-                            meta=np.array(json.dumps({**self.meta, "version": DATA_VERSION, "drawn": self.drawn,
+                            meta=np.array(json.dumps({**{k: v for k, v in self.meta.items() if k != "kept"}, "version": DATA_VERSION, "drawn": self.drawn,
                                                       "rejected": self.rejected, "dropped": self.dropped,
                                                       "seconds": self.seconds})))
 
@@ -151,13 +162,18 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
     else:
         raise FacegraphError(f"--sampling: expected sparse or dense, found {options.sampling!r}")
     views = None
+    people = people_spec(options)
     if options.view is not None:
         if options.renderer != "builtin":
             raise FacegraphError(f"--renderer {options.renderer}: renders frontal only; camera conditions "
                                  "(--yaw, --light-*, ...) need --renderer builtin")
         views = [options.view] * options.samples
     elif options.augment and options.renderer == "builtin":  # the maya and geometric routes render frontal
-        views = sample_views(options.samples, options.seed)
+        if people is None:
+            views = sample_views(options.samples, options.seed)
+        else:   # one view per person, so each group's neutral is read in its samples' view
+            groups = -(-options.samples // people.group)
+            views = [v for v in sample_views(groups, options.seed) for _ in range(people.group)][:options.samples]
     sample_s = time.monotonic() - started
     progress = Progress(f"{options.renderer} + stage 1", options.samples, options.progress)
     maya = _renderer_context(rig, options)
@@ -168,7 +184,8 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
     else:
         feats = build_features(rig, sampled.weights, info, options.renderer, options.size, options.workers,
                                options.model, progress.update, views=views, neutral=options.neutral,
-                               engine=options.engine, address=options.address, mirror=bool(options.mirror))
+                               engine=options.engine, address=options.address, mirror=bool(options.mirror),
+                               people=people)
     progress.finish(f"{feats.dropped} without a face")
     keep = feats.found
     seconds = {"sample": round(sample_s, 3), "features": round(feats.seconds, 3),
@@ -178,13 +195,39 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
             "coefficients": list(info.names), "shapes": list(rig.names), "renderer": options.renderer,
             "size": options.size, "seed": options.seed, "workers": options.workers if options.renderer == "builtin" else 1,
             "regressor_config": info.config, "sampling": options.sampling, "neutral": options.neutral,
-            "engine": options.engine,
+            "engine": options.engine, "people": people_meta(rig, people),
             # the geometric route reads only the neutral render with the face mesh: no reading to match
             "mirror": None if options.renderer == "geometric" else bool(options.mirror),
             "views": "augmented" if options.view is None and views else ("fixed" if views else "frontal")}
     view_rows = view_table(views)[keep] if views else None
+    meta["kept"] = np.flatnonzero(keep)   # the sampled rows that found a face (not saved with the data set)
     return DataSet(sampled.weights[keep], feats.features[keep], sampled.drawn, sampled.rejected, feats.dropped,
                    seconds, meta, view_rows)
+
+
+def people_spec(options: DataOptions) -> PeopleSpec | None:
+    """Whose faces the samples are rendered on; None: the rig's own (people 0, or a renderer that cannot)."""
+    strength = options.people
+    if strength is None:
+        strength = 1.0 if options.renderer == "builtin" else 0.0
+    if not 0 <= strength <= 3:
+        raise FacegraphError(f"--people: expected a strength in 0..3 (0: the rig's own face), found {strength}")
+    if not strength:
+        return None
+    if options.renderer != "builtin":
+        raise FacegraphError(f"--renderer {options.renderer}: renders the rig's own face only; add --people 0")
+    return PeopleSpec(strength, options.people_group, options.people_stream)
+
+
+def people_meta(rig, people: PeopleSpec | None, count: int = 20) -> dict | None:
+    """The strength, and how far the field moved the first `count` people's faces (% of the face size)."""
+    if people is None:
+        return None
+    geometry = rig.geometry()
+    moved = [people.person(geometry, k).moved(geometry) for k in range(count)]
+    return {"strength": people.strength, "stream": people.stream, "samples_per_person": people.group,
+            "moved_rms_percent": round(float(np.mean([m["rms_percent"] for m in moved])), 2),
+            "moved_max_percent": round(float(max(m["max_percent"] for m in moved)), 2)}
 
 
 def stage1_info(options: DataOptions):
@@ -276,6 +319,36 @@ def fit(data: DataSet, options: TrainOptions, names, threshold: float):
     return fitted, held_out, {"train": len(tr), "validation": len(va), "test": len(te)}
 
 
+def performer_report(rig, fitted: FittedMapper, options: TrainOptions) -> dict | None:
+    """The mapper on faces other than the rig: `performers` varied people of a seed stream training never
+    draws, `performer_samples` fresh frontal expressions each, each read against its own neutral."""
+    if not options.performers or options.renderer != "builtin":
+        return None
+    per = options.performer_samples
+    data = make_dataset(rig, dataclasses.replace(
+        options, samples=options.performers * per, seed=options.seed + 7_000_001, augment=False, view=None,
+        people=options.people or 1.0, people_stream=PERFORMER_STREAM, people_group=per, progress=False))
+    if not len(data.weights):
+        return {"performers": options.performers, "samples": 0}
+    pred = fitted.predict(data.features)
+    out = error_report(pred, data.weights, rig.names, rig.threshold)
+    keep = {k: out[k] for k in ("samples", "mae", "mae_active", "mae_inactive", "baseline_zeros_mae")}
+    # rows of person k are the samples k * per ... that found a face: recover each row's person
+    drawn = np.arange(options.performers * per)
+    person = drawn[_kept_rows(data, options.performers * per)] // per
+    keep["per_person_mae_active"] = [error_report(pred[person == k], data.weights[person == k], rig.names,
+                                                  rig.threshold)["mae_active"] for k in range(options.performers)]
+    keep["per_shape_mae_active"] = out["per_shape_mae_active"]
+    keep["views"] = "frontal"
+    keep["stream"] = PERFORMER_STREAM
+    return keep
+
+
+def _kept_rows(data: DataSet, n: int) -> np.ndarray:
+    """Indices (of the n drawn samples) that the data set kept (a face was found)."""
+    return data.meta["kept"] if "kept" in data.meta else np.arange(n)
+
+
 def train_rig(rig, options: TrainOptions) -> dict:
     """The whole `rig train`: writes the ONNX mapper and its report; returns the report."""
     info = stage1_info(options)
@@ -297,6 +370,7 @@ def train_rig(rig, options: TrainOptions) -> dict:
         if options.save_data:
             data.save(options.save_data)
     fitted, held_out, sizes = fit(data, options, rig.names, rig.threshold)
+    performers = performer_report(rig, fitted, options)
     result = fitted.mlp
     t0 = time.monotonic()
     metadata = {"regressor": info.coefficient_set, "stage1": info.name, "rig": rig.name,
@@ -327,6 +401,8 @@ def train_rig(rig, options: TrainOptions) -> dict:
                      if result is not None else {})},
         "validation_mae": round(fitted.val_mae, 4),
         "held_out": held_out,
+        "people": data.meta.get("people"),
+        "performers": performers,
         "seconds": {**data.seconds, "train": round(fitted.seconds, 3), "export": round(export_s, 3),
                     "total": round(time.monotonic() - started, 3)},
         "data_from": options.data or "rendered in this run",
@@ -337,6 +413,9 @@ def train_rig(rig, options: TrainOptions) -> dict:
     path = Path(options.report) if options.report else out.with_name("report.json")
     path.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
     report["report_file"] = str(path)
+    _, _, te = split(len(data.weights), options.val_fraction, options.test_fraction, options.seed)
+    report["picture_file"] = str(write_picture(rig, path.with_suffix(".png"), held_out, performers,
+                                               data.weights[te], fitted.predict(data.features[te])))
     return report
 
 
@@ -367,7 +446,7 @@ def evaluate(rig, mapper_path: str, options: EvalOptions) -> dict:
     features = data.features if index is None else data.features[:, index]
     pred = np.stack([mapper.run(row) for row in features]) if len(features) else np.zeros((0, len(rig.names)))
     report = {"rig": rig.name, "mapper": mapper_path, "renderer": options.renderer, "seed": options.seed,
-              "mirror": bool(options.mirror),
+              "mirror": bool(options.mirror), "people": data.meta.get("people"),
               "samples": {"requested": options.samples, "drawn": data.drawn, "rejected_by_rules": data.rejected,
                           "no_face_dropped": data.dropped, "used": int(len(features))},
               "seconds": data.seconds}
@@ -378,5 +457,8 @@ def evaluate(rig, mapper_path: str, options: EvalOptions) -> dict:
             report["held_out"]["by_condition"] = condition_report(pred, data.weights, data.views, rig.threshold)
     if options.json:
         Path(options.json).write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+        if len(features):
+            report["picture_file"] = str(write_picture(rig, Path(options.json).with_suffix(".png"),
+                                                       report["held_out"], None, data.weights, pred))
     return report
 

@@ -353,8 +353,10 @@ def seen_triangles(v: np.ndarray, t: np.ndarray, deltas: np.ndarray, names: list
     return seen
 
 
-def crop(data: dict, eyes: dict, col: np.ndarray):
-    """The mesh a frontal render needs: (vertices, triangles, colours, deltas, old -> new vertex id)."""
+def crop(data: dict, eyes: dict, col: np.ndarray, extra: np.ndarray | None = None):
+    """The mesh a frontal render needs: (vertices, triangles, colours, deltas, old -> new vertex id[, extra]).
+
+    `extra` (K, V, 3) per-vertex offsets (identity modes) are cut and kept as the deltas are."""
     v, t, parts, deltas = data["neutral"], data["triangles"], data["parts"], data["deltas"]
     part = part_of(len(v), parts)
     names = list(parts)
@@ -370,7 +372,8 @@ def crop(data: dict, eyes: dict, col: np.ndarray):
     skin = np.isin(part, [names.index("face"), names.index("head_neck")])
     level = np.ones(len(v))
     level[skin] = np.minimum(signed_distance(v[skin, :2], face_outline(data)), v[skin, 2] - SKIN_Z_CUT)
-    v, t, (col, deltas) = clip(v, t, level, [col, deltas])
+    v, t, attrs = clip(v, t, level, [col, deltas] + ([] if extra is None else [extra]))
+    col, deltas = attrs[0], attrs[1]
 
     def facing(points):
         n = np.cross(points[t[:, 1]] - points[t[:, 0]], points[t[:, 2]] - points[t[:, 0]])
@@ -394,7 +397,21 @@ def crop(data: dict, eyes: dict, col: np.ndarray):
     used[t.ravel()] = True
     new_id = np.full(len(v), -1)
     new_id[used] = np.arange(used.sum())
+    if extra is not None:
+        return v[used], new_id[t], col[used], deltas[:, used], new_id, attrs[2][:, used]
     return v[used], new_id[t], col[used], deltas[:, used], new_id
+
+
+def identity_modes(data_path: Path, identities_path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(modes (K, V, 3) on the rig's vertices, the rig's neutral (V, 3)): the FaceKit's identity modes
+    (ict_identities.npz) cut exactly as build() cuts the mesh, so person c is neutral + c @ modes."""
+    data = load(data_path)
+    eyes = eyeballs(data)
+    add_gaze(data, eyes)
+    with np.load(identities_path) as raw:
+        modes = raw["modes"].astype(np.float32)
+    vertices, _, _, _, _, cut = crop(data, eyes, colours(data, eyes), modes)
+    return cut.astype(np.float32), vertices.astype(np.float32)
 
 
 def build(data_path: Path, out: Path) -> dict:

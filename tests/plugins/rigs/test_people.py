@@ -1,0 +1,90 @@
+"""Other people of a rig's topology (rigs/people.py) and training renders on them (dataset.PeopleSpec)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from facegraph.plugins.rigs.people import (MAX_SHIFT, PERFORMER_STREAM, RMS_SHIFT, TRAINING_STREAM, face_size,
+                                           varied_person)
+from facegraph.plugins.rigs.render import Renderer
+from facegraph.plugins.rigs.rig import load_rig
+from facegraph.plugins.rigs.view import View
+from facegraph.plugins.training.dataset import PeopleSpec, build_features
+from facegraph.plugins.training.stage1 import resolve
+from tests.support import FACS50
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return load_rig(FACS50)
+
+
+def test_a_person_is_a_bounded_smooth_change_of_shape_and_colour(rig):
+    geometry = rig.geometry()
+    size = face_size(geometry.neutral)
+    person = varied_person(geometry, 3)
+    shift = np.linalg.norm(person.offset, axis=1)
+    assert np.sqrt((shift ** 2).mean()) == pytest.approx(RMS_SHIFT * size, rel=0.15)
+    assert shift.max() <= MAX_SHIFT * size + 1e-5
+    # smooth: neighbouring vertices (a triangle's corners) move nearly alike
+    t = geometry.triangles
+    edge = np.linalg.norm(geometry.neutral[t[:, 0]] - geometry.neutral[t[:, 1]], axis=1)
+    stretch = np.linalg.norm(person.offset[t[:, 0]] - person.offset[t[:, 1]], axis=1)
+    assert np.median(stretch / np.maximum(edge, 1e-6)) < 0.1
+    assert not np.allclose(person.colors, geometry.colors) and ((0 <= person.colors) & (person.colors <= 1)).all()
+    moved = person.moved(geometry)
+    assert moved["rms_percent"] == pytest.approx(100 * RMS_SHIFT, rel=0.15)
+
+
+def test_people_are_deterministic_per_seed_and_stream(rig):
+    geometry = rig.geometry()
+    a, b = varied_person(geometry, 5), varied_person(geometry, 5)
+    assert np.array_equal(a.offset, b.offset) and np.array_equal(a.colors, b.colors)
+    assert not np.allclose(a.offset, varied_person(geometry, 6).offset)
+    assert not np.allclose(a.offset, varied_person(geometry, 5, stream=PERFORMER_STREAM).offset)
+    assert TRAINING_STREAM != PERFORMER_STREAM
+    still = varied_person(geometry, 5, strength=0.0)
+    assert not still.offset.any() and np.array_equal(still.colors, geometry.colors)
+
+
+def test_a_person_renders_as_another_face(rig):
+    geometry = rig.geometry()
+    renderer = Renderer.for_rig(rig, 128)
+    neutral = np.zeros(len(rig.names), np.float32)
+    person = varied_person(geometry, 1)
+    own = renderer.render(neutral)
+    other = renderer.render_vertices(person.deformed(geometry, neutral), colors=person.colors)
+    assert np.abs(own.astype(int) - other.astype(int)).mean() > 5
+
+
+@pytest.mark.requires_model
+def test_each_sample_is_read_against_its_own_persons_neutral_in_its_view(rig):
+    """A neutral expression on a varied person, turned, reads as no expression: its reference is that
+    person in that view; the rig's own frontal neutral would leave the person's shape in the offsets."""
+    info = resolve("geometry")
+    zeros = np.zeros((4, len(rig.names)), np.float32)
+    view = View(yaw=10, light_azimuth=20)
+    people = PeopleSpec(strength=1.5, group=2)
+    on_people = build_features(rig, zeros, info, workers=1, views=[view] * 4, people=people)
+    on_rig = build_features(rig, zeros, info, workers=1, views=[view] * 4)
+    assert on_people.found.all() and on_rig.found.all()
+    own = np.abs(on_people.features).mean()
+    assert own < 0.02 and np.abs(on_rig.features).mean() > 5 * own
+    # the appearance channel reads the person's own neutral look too
+    looks = build_features(rig, zeros[:2], resolve("appearance"), workers=1, people=people)
+    assert np.abs(looks.features).max() < 1e-4
+
+
+def test_identity_people_are_coefficient_rows_of_modes(rig, tmp_path):
+    geometry = rig.geometry()
+    modes = np.zeros((2,) + geometry.neutral.shape, np.float32)
+    modes[0, :, 0] = 0.1
+    np.savez(tmp_path / "modes.npz", modes=modes)
+    spec = PeopleSpec(group=3, modes=str(tmp_path / "modes.npz"), coefficients=((2.0, 0.0), (0.0, 1.0)))
+    first = spec.person(geometry, 0)
+    assert np.allclose(first.offset[:, 0], 0.2) and np.array_equal(first.colors, geometry.colors)
+    assert not spec.person(geometry, 1).offset.any()
+    np.savez(tmp_path / "bad.npz", modes=modes[:, :10])
+    with pytest.raises(Exception, match="identity modes for 10 vertices"):
+        PeopleSpec(modes=str(tmp_path / "bad.npz"), coefficients=((1.0, 0.0),)).person(geometry, 0)
