@@ -65,10 +65,12 @@ class AlignedCrop:
 
     def cut(self, frame: np.ndarray, points_px: np.ndarray) -> np.ndarray:
         """(size, size) uint8 grey crop of the face, aligned; pixels outside the frame repeat the border."""
-        grey = frame if frame.ndim == 2 else cv2.cvtColor(frame, cv2.COLOR_BGRA2GRAY if frame.shape[2] == 4
-                                                          else cv2.COLOR_BGR2GRAY)
-        return cv2.warpAffine(grey, self.transform(points_px), (self.size, self.size), flags=cv2.INTER_LINEAR,
-                              borderMode=cv2.BORDER_REPLICATE)
+        # warp first, then make it grey: the crop has a fraction of a frame's pixels
+        patch = cv2.warpAffine(frame, self.transform(points_px), (self.size, self.size), flags=cv2.INTER_LINEAR,
+                               borderMode=cv2.BORDER_REPLICATE)
+        if patch.ndim == 2:
+            return patch
+        return cv2.cvtColor(patch, cv2.COLOR_BGRA2GRAY if patch.shape[2] == 4 else cv2.COLOR_BGR2GRAY)
 
 
 def describe(patch: np.ndarray) -> np.ndarray:

@@ -71,6 +71,9 @@ class GeometryRegressor(Regressor):
         capture=Field(bool, False, "capture the neutral at start (needs `calibration`)"),
         frames=Field(int, 30, "faces a capture takes (their median is the neutral)", min=1),
         estimate=Field(bool, True, "video mode without a captured or image neutral: estimate it from the stream"),
+        still_neutral=Field(bool, True, "with no captured, image or estimated neutral: fit the face's own neutral "
+                                        "from the one image (identity apart from expression) instead of the "
+                                        "generic face"),
         scores=Field(bool, False, "append MediaPipe's 52 blendshape scores to the offsets"),
         osc_port=Field(int, None, "listen for a capture trigger on this UDP port (none: no listener)",
                        min=0, max=65535),
@@ -107,6 +110,7 @@ class GeometryRegressor(Regressor):
         self.label = f"node '{node_id}'" if node_id else "regressor.geometry"
         self._names = self.names_for(c)   # once: a frame's FaceExpression shares this tuple
         self.generic = CanonicalFrame(generic_neutral(c.model))
+        self.still = None   # the still-neutral model, loaded when first needed (with no other neutral)
         self.fixed: tuple[str, CanonicalFrame] | None = None
         self._image_mirrored: CanonicalFrame | None = None   # neutral_image read with mirror averaging
         # a subclass's neutral-referenced extra values (look()): the fixed neutral's, and the mirrored image's
@@ -143,7 +147,11 @@ class GeometryRegressor(Regressor):
                                 f"{exc.strerror or exc}") from None
         if node_id:  # in a graph; Stage1 (training) sets the rig's neutral next
             log.info("%s: neutral reference: %s", self.label, self.fixed[0] if self.fixed else
-                     ("generic until 29 faces are seen, then estimated" if self._estimating() else "generic"))
+                     (f"{self._fallback()} until 29 faces are seen, then estimated" if self._estimating()
+                      else self._fallback()))
+
+    def _fallback(self) -> str:
+        return "fitted from each face (still_neutral)" if self.config.still_neutral else "generic"
 
     def _estimating(self) -> bool:
         return self.config.estimate and self.mode == VIDEO
@@ -218,6 +226,8 @@ class GeometryRegressor(Regressor):
                 self._captured_mirrored = face.landmarks.mirrored
             self._observe(face.track_id, self.generic.align(points)[0], look)
         label, reference = self.reference(face.track_id, face.landmarks.mirrored)
+        if label == "generic" and self.config.still_neutral:
+            label, reference = "fitted", self.fitted_neutral(points)
         if label == "captured":
             self._check_capture_reading(face.landmarks.mirrored)
         values = (reference.offsets(points) * PERCENT).reshape(-1)
@@ -234,6 +244,16 @@ class GeometryRegressor(Regressor):
         if not np.isfinite(values).all():
             raise ValueError("the alignment gave non-finite offsets")
         return FaceExpression(self._names, values, pose, face.track_id, meta)
+
+    def fitted_neutral(self, points: np.ndarray) -> CanonicalFrame:
+        """This face's own neutral, fitted from its offsets against the generic face (still_neutral.py)."""
+        if self.still is None:
+            from .still_neutral import StillNeutral
+
+            self.still = StillNeutral.load()
+        generic_offsets = self.generic.offsets(points).reshape(-1) * PERCENT
+        neutral = self.still.estimate(generic_offsets).reshape(POINTS, 3) / PERCENT
+        return CanonicalFrame(self.generic.neutral + neutral)
 
     def _check_capture_reading(self, mirrored: bool) -> None:
         """Warn once when the captured neutral was read otherwise than the faces now measured against it."""

@@ -74,7 +74,7 @@ def test_no_neutral_gives_no_appearance_change_in_image_mode(rig, renderer):
     regressor = AppearanceRegressor(AppearanceRegressor.config(pose=False), "image", "app")
     face = Stage1.create("appearance").face_input(image(rig, renderer, AU26=1.0))
     result = regressor.run(face)
-    assert result.meta["neutral"] == "generic"
+    assert result.meta["neutral"] == "fitted"
     assert np.abs(result.values[:OFFSETS]).max() > 1 and np.abs(result.values[OFFSETS:]).max() == 0
 
 

@@ -102,7 +102,7 @@ def test_stills_are_read_each_alone_in_image_mode(renders):
         alone = run_graph(face_graph(str(renders / f"{i}.png")), "geo.expression").values
         assert value.regressor == SET_NAME and len(value.faces) == 1
         np.testing.assert_array_equal(value.faces[0].values, alone[0].faces[0].values)
-        assert value.faces[0].meta["neutral"] == "generic"   # image mode keeps no estimate across stills
+        assert value.faces[0].meta["neutral"] == "fitted"   # image mode keeps no estimate across stills
 
 
 @pytest.mark.requires_model
@@ -166,14 +166,14 @@ def test_a_running_estimate_replaces_the_generic_neutral_in_video_mode(monkeypat
         face = regressor.run(FaceInput(None, FaceLandmarks(points, 1.0), None, (256, 256)))
         labels.append(face.meta["neutral"])
     # one face in four is kept; the 8th kept (frame 29) starts the estimate
-    assert labels[:28] == ["generic"] * 28 and labels[28:] == ["estimated"] * 12
+    assert labels[:28] == ["fitted"] * 28 and labels[28:] == ["estimated"] * 12
     # the estimate is the resting face: a resting frame reads near zero, the expression does not
     rest = regressor.run(FaceInput(None, FaceLandmarks(performer, 1.0), None, (256, 256))).values.reshape(478, 3)
     assert np.abs(rest).max() < 0.5
     image_mode = GeometryRegressor(GeometryRegressor.config(pose=False), "image", "geo")
     for _ in range(40):
         last = image_mode.run(FaceInput(None, FaceLandmarks(performer, 1.0), None, (256, 256)))
-    assert last.meta["neutral"] == "generic"
+    assert last.meta["neutral"] == "fitted"
 
 
 def test_a_neutral_captured_on_an_osc_trigger_is_saved_and_used_next_run(tmp_path):
@@ -184,7 +184,7 @@ def test_a_neutral_captured_on_an_osc_trigger_is_saved_and_used_next_run(tmp_pat
     regressor = GeometryRegressor(config, "video", "geo")
     try:
         face = FaceInput(None, FaceLandmarks(performer, 1.0), None, (256, 256))
-        assert regressor.run(face).meta["neutral"] == "generic"
+        assert regressor.run(face).meta["neutral"] == "fitted"
         SimpleUDPClient("127.0.0.1", regressor.trigger.port).send_message("/facegraph/neutral", [])
         deadline = time.monotonic() + 5
         while not regressor.trigger.event.is_set() and time.monotonic() < deadline:
@@ -192,7 +192,7 @@ def test_a_neutral_captured_on_an_osc_trigger_is_saved_and_used_next_run(tmp_pat
         labels = [regressor.run(face).meta["neutral"] for _ in range(6)]
     finally:
         regressor.close()
-    assert labels[:4] == ["generic"] * 4 and labels[-1] == "captured"
+    assert labels[:4] == ["fitted"] * 4 and labels[-1] == "captured"
     saved = json.loads((tmp_path / "alice.json").read_text())
     assert saved["names"][:3] == ["p000x", "p000y", "p000z"] and saved["frames"] == 5
     again = GeometryRegressor(GeometryRegressor.config(pose=False, calibration="alice", dir=str(tmp_path)),
