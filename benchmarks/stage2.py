@@ -139,6 +139,17 @@ def performer_sets(rig, args) -> tuple[DataSet, np.ndarray, dict]:
     return data, person, who
 
 
+def file_scores(rig, path: str, data: DataSet, person: np.ndarray, count: int) -> dict:
+    """A mapper file (its own stage-1 columns: geometry offsets or offsets + appearance) on the performers."""
+    from facegraph.plugins.mappers.files import load_onnx_mapper
+
+    mapper = load_onnx_mapper(path)
+    columns = {"facegraph.geometry478": VARIANTS["geometry"], "facegraph.geometry478+appearance": VARIANTS["appearance"]}
+    pred = np.clip(np.stack([mapper.run(row) for row in data.features[:, columns[mapper.regressor]]]), 0, 1)
+    per = [error_report(pred[person == k], data.weights[person == k], rig.names, rig.threshold) for k in range(count)]
+    return {"regressor": mapper.regressor, "mae": [p["mae"] for p in per], "mae_active": [p["mae_active"] for p in per]}
+
+
 def performer_scores(rig, models: dict, data: DataSet, person: np.ndarray, count: int) -> dict:
     out = {}
     for name, model in models.items():
@@ -194,6 +205,8 @@ def main() -> int:
                         help="training renders on varied people of this strength, as rig train (0: the rig's face)")
     parser.add_argument("--performers", type=int, default=0, help="also score the mappers on this many other people")
     parser.add_argument("--per-performer", type=int, default=300, help="frontal expressions per performer")
+    parser.add_argument("--committed", nargs="*", default=[], metavar="MAPPER.onnx",
+                        help="also score these mapper files (e.g. the committed one) on the performers")
     parser.add_argument("--identities", help="ict_identities.npz: performers of the ICT FaceKit (ict52)")
     parser.add_argument("--skip", nargs="*", default=[], choices=("dense", "turned_head"),
                         help="sections to leave out")
@@ -235,6 +248,8 @@ def main() -> int:
         perf, person, who = performer_sets(rig, args)
         out["performers"] = {"who": who, "per_performer": args.per_performer, "used": len(perf.weights),
                              **performer_scores(rig, models, perf, person, args.performers)}
+        for path in args.committed:
+            out["performers"][f"file:{path}"] = file_scores(rig, path, perf, person, args.performers)
 
     if args.dense_samples and "dense" not in args.skip:
         drawn = int(round(args.dense_samples / (1 - options.val_fraction - options.test_fraction)))

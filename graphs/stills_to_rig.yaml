@@ -1,4 +1,4 @@
-# A folder of stills (photos, or renders of the rig) -> face mesh -> the geometric stage 1 -> the
+# A folder of stills (photos, or renders of the rig) -> face mesh -> the appearance stage 1 -> the
 # facs50 rig's 50 weights (graphs/rigs/facs50/mapper.onnx), one JSON line per image.
 # Stills run in image mode: every image is read alone (no tracking or smoothing across images).
 #   facegraph run graphs/stills_to_rig.yaml --set src.path=photos/ --set out.path=-
@@ -18,8 +18,8 @@ nodes:
     inputs: {frame: src.frame}
     config: {mirror: true}            # read as the mapper's training renders were (its report's accuracy)
   - id: expr
-    type: regressor.geometry
-    inputs: {landmarks: mesh.landmarks}
+    type: regressor.appearance
+    inputs: {frame: src.frame, landmarks: mesh.landmarks}
     config: {pose: false}
   - id: rig
     type: mapper.mlp

@@ -1,4 +1,5 @@
-# Video -> face tracking -> the geometric stage 1 (landmark offsets) -> the facs50 rig's weights (trained mapper)
+# Video -> face tracking -> the appearance stage 1 (landmark offsets and the face crop's HOG) -> the facs50
+# rig's weights (trained mapper)
 # -> smoothing -> keys on the rig's blendShape node in Maya (frame = video frame + 1), through the
 # command port. In Maya's Script Editor (Python tab) first run:
 #   import maya.cmds as cmds; cmds.commandPort(name="127.0.0.1:7001", sourceType="python")
@@ -17,8 +18,8 @@ nodes:
     inputs: {frame: src.frame}
     config: {max_faces: 1, mirror: true}   # read as the mapper's training renders were
   - id: expr
-    type: regressor.geometry          # aligned landmark offsets from your neutral (estimated, or captured)
-    inputs: {landmarks: mesh.landmarks}
+    type: regressor.appearance  # landmark offsets + the face's look, both from your neutral
+    inputs: {frame: src.frame, landmarks: mesh.landmarks}
     config: {pose: false}
   - id: rig
     type: mapper.mlp

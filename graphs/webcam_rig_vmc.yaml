@@ -1,4 +1,5 @@
-# Webcam -> face tracking -> the geometric stage 1 (landmark offsets) -> the facs50 rig's 50 FACS weights
+# Webcam -> face tracking -> the appearance stage 1 (landmark offsets and the face crop's HOG) -> the
+# facs50 rig's 50 FACS weights
 # (the trained stage-2 mapper, graphs/rigs/facs50/mapper.onnx) -> 1-euro smoothing, hold/ease on
 # tracking loss -> OSC VMC (/VMC/Ext/Blend/Val with the rig's names: AU1_L ... gazeDown).
 #   facegraph run graphs/webcam_rig_vmc.yaml [--set cam.device=1] [--set osc.port=39540]
@@ -19,8 +20,8 @@ nodes:
     inputs: {frame: cam.frame}
     config: {max_faces: 1, mirror: true}   # read as the mapper's training renders were
   - id: expr
-    type: regressor.geometry          # aligned landmark offsets from your neutral (estimated, or captured)
-    inputs: {landmarks: mesh.landmarks}
+    type: regressor.appearance  # landmark offsets + the face's look, both from your neutral
+    inputs: {frame: cam.frame, landmarks: mesh.landmarks}
     config: {pose: false}
   - id: rig
     type: mapper.mlp

@@ -10,11 +10,12 @@ import json
 import sys
 
 
-def _data_arguments(parser: argparse.ArgumentParser, samples: int, seed: int) -> None:
+def _data_arguments(parser: argparse.ArgumentParser, samples: int, seed: int, default: str) -> None:
     parser.add_argument("rig", metavar="RIG", help="rig YAML file")
-    parser.add_argument("--regressor", default="geometry", metavar="NAME",
-                        help="the frozen stage 1: geometry (default; regressor.geometry, aligned landmark offsets "
-                             "from the rig's neutral), blendshapes (the 52 MediaPipe scores), deep3d or tddfa "
+    parser.add_argument("--regressor", default="", metavar="NAME",
+                        help=f"the frozen stage 1 (default: {default}): appearance (regressor.appearance, aligned "
+                             "landmark offsets and the face crop's HOG, both against the neutral), geometry (the "
+                             "offsets alone), blendshapes (the 52 MediaPipe scores), deep3d or tddfa "
                              "(your ONNX export, with --regressor-model), or a plugin's regressor")
     parser.add_argument("--regressor-model", default="", metavar="MODEL.onnx",
                         help="ONNX export of Deep3DFaceRecon or 3DDFA_V2 for --regressor deep3d / tddfa")
@@ -102,7 +103,7 @@ def regressor_config(pairs: list[str]) -> dict:
 
 
 def train_arguments(parser: argparse.ArgumentParser) -> None:
-    _data_arguments(parser, 20000, 0)
+    _data_arguments(parser, 20000, 0, "appearance; geometry with --renderer geometric")
     parser.add_argument("--no-augment", action="store_true",
                         help="render every sample frontal (default: 3 in 4 samples get a random head turn, "
                              "framing, light and background)")
@@ -137,7 +138,7 @@ def train_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def eval_arguments(parser: argparse.ArgumentParser) -> None:
-    _data_arguments(parser, 1000, 1_000_003)
+    _data_arguments(parser, 1000, 1_000_003, "the one the mapper was trained on")
     parser.add_argument("--augment", action="store_true",
                         help="random camera conditions per sample, as training draws them (default: frontal)")
     parser.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=None,

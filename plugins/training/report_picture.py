@@ -32,7 +32,7 @@ def _bars(names, rig_errors: dict, performer_errors: dict | None, width: int) ->
         y = int(bottom - (bottom - top) * level / BAR_SCALE)
         cv2.line(image, (left, y), (width - 10, y), (225, 225, 225), 1)
         cv2.putText(image, f"{level:.1f}", (4, y + 4), FONT, 0.35, (90, 90, 90), 1, cv2.LINE_AA)
-    cv2.putText(image, "active-weight MAE per shape: rig (blue), performers (orange)", (left, 18), FONT, 0.45,
+    cv2.putText(image, "active-weight MAE per shape: held-out renders (blue), held-out performers (orange)", (left, 18), FONT, 0.45,
                 (0, 0, 0), 1, cv2.LINE_AA)
     for i, name in enumerate(names):
         x = int(left + i * slot)

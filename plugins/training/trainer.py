@@ -45,7 +45,7 @@ class DataOptions:
 
     samples: int = 20000
     seed: int = 0
-    regressor: str = "geometry"
+    regressor: str = ""             # "": appearance, or geometry for the geometric route (it has no images)
     regressor_model: str = ""       # the user's ONNX export for deep3d / tddfa
     mean_std: str = ""              # 3DDFA_V2's mean/std file
     renderer: str = "builtin"       # builtin | geometric | maya
@@ -102,6 +102,7 @@ class TrainOptions(DataOptions):
 @dataclass
 class EvalOptions(DataOptions):
     samples: int = 1000
+    regressor: str = ""             # "": the one the mapper file was trained on
     mirror: bool | None = None
     seed: int = 1_000_003           # not the training seed: fresh samples
     json: str | None = None
@@ -230,7 +231,23 @@ def people_meta(rig, people: PeopleSpec | None, count: int = 20) -> dict | None:
             "moved_max_percent": round(float(max(m["max_percent"] for m in moved)), 2)}
 
 
+def regressor_for(coefficient_set: str, options: DataOptions) -> str | None:
+    """The registered regressor that emits `coefficient_set` with the options' config, or None."""
+    from facegraph.engine.registry import load_registry
+
+    for name in load_registry().regressors:
+        try:
+            if resolve(name, options.regressor_model, options.mean_std,
+                       **options.regressor_config).coefficient_set == coefficient_set:
+                return name
+        except FacegraphError:
+            continue   # needs a model file it was not given, or a config field it does not have
+    return None
+
+
 def stage1_info(options: DataOptions):
+    if not options.regressor:
+        options = dataclasses.replace(options, regressor="geometry" if options.renderer == "geometric" else "appearance")
     return resolve(options.regressor, options.regressor_model, options.mean_std, **options.regressor_config)
 
 
@@ -316,6 +333,9 @@ def fit(data: DataSet, options: TrainOptions, names, threshold: float):
                             np.median(data.weights[tr], axis=0))
     if data.views is not None:
         held_out["by_condition"] = condition_report(pred, data.weights[te], data.views[te], threshold)
+    if solve is not None and result is not None:   # the two kinds side by side (the default's rule: training.md)
+        alone = error_report(features[te], data.weights[te], names, threshold)
+        held_out["solve_alone"] = {k: alone[k] for k in ("mae", "mae_active", "mae_inactive")}
     return fitted, held_out, {"train": len(tr), "validation": len(va), "test": len(te)}
 
 
@@ -330,9 +350,13 @@ def performer_report(rig, fitted: FittedMapper, options: TrainOptions) -> dict |
         people=options.people or 1.0, people_stream=PERFORMER_STREAM, people_group=per, progress=False))
     if not len(data.weights):
         return {"performers": options.performers, "samples": 0}
-    pred = fitted.predict(data.features)
+    solved = fitted.solve.solve(data.features) if fitted.solve is not None else data.features
+    pred = fitted.after_solve(solved)
     out = error_report(pred, data.weights, rig.names, rig.threshold)
     keep = {k: out[k] for k in ("samples", "mae", "mae_active", "mae_inactive", "baseline_zeros_mae")}
+    if fitted.solve is not None and fitted.mlp is not None:
+        alone = error_report(solved, data.weights, rig.names, rig.threshold)
+        keep["solve_alone"] = {k: alone[k] for k in ("mae", "mae_active", "mae_inactive")}
     # rows of person k are the samples k * per ... that found a face: recover each row's person
     drawn = np.arange(options.performers * per)
     person = drawn[_kept_rows(data, options.performers * per)] // per
@@ -424,11 +448,13 @@ def evaluate(rig, mapper_path: str, options: EvalOptions) -> dict:
     from facegraph.plugins.mappers.base import column_index
     from facegraph.plugins.mappers.files import MapperFileError, load_onnx_mapper
 
-    info = stage1_info(options)
     try:
         mapper = load_onnx_mapper(mapper_path)
     except MapperFileError as exc:
         raise FacegraphError(str(exc)) from None
+    if not options.regressor:   # not given: the stage 1 whose coefficient set the mapper was trained on
+        options = dataclasses.replace(options, regressor=regressor_for(mapper.regressor, options) or "geometry")
+    info = stage1_info(options)
     if mapper.regressor != info.coefficient_set:
         raise FacegraphError(f"{mapper_path}: trained on '{mapper.regressor}', but --regressor {info.name} gives "
                              f"'{info.coefficient_set}'")

@@ -147,10 +147,13 @@ def test_the_flag_survives_the_wire():
 
 
 def expression(mirrored: bool) -> Expression:
+    """A reading of the committed facs50 mapper's stage 1 (regressor.appearance)."""
+    from facegraph.plugins.face.regressor_appearance import LOOK_NAMES, SET_NAME as APPEARANCE
     from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES
 
-    face = FaceExpression(OFFSET_NAMES, np.zeros(len(OFFSET_NAMES), np.float32), meta={"mirrored": mirrored})
-    return Expression((face,), SET_NAME, (256, 256))
+    names = OFFSET_NAMES + LOOK_NAMES
+    face = FaceExpression(names, np.zeros(len(names), np.float32), meta={"mirrored": mirrored})
+    return Expression((face,), APPEARANCE, (256, 256))
 
 
 def test_a_mapper_trained_on_mirrored_readings_warns_once_when_fed_plain_ones(caplog):

@@ -93,14 +93,16 @@ def test_video_to_maya_keys_every_frame(tmp_path, monkeypatch):
 def test_the_committed_mapper_fits_the_committed_rig():
     import json
 
-    from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES, SET_NAME
+    from facegraph.plugins.face.regressor_appearance import LOOK_NAMES, SET_NAME
+    from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES
     from facegraph.plugins.mappers.files import load_onnx_mapper
 
     folder = RIG.parent
     mapper = load_onnx_mapper(folder / "mapper.onnx")
     assert mapper.output_names == load_rig(RIG).names                 # retrain after renaming shapes
-    assert mapper.input_names == OFFSET_NAMES and mapper.regressor == SET_NAME   # the geometric stage 1
+    assert mapper.input_names == OFFSET_NAMES + LOOK_NAMES and mapper.regressor == SET_NAME   # offsets + appearance
     report = json.loads((folder / "report.json").read_text())
     assert report["rig"] == "facs50" and report["samples"]["requested"] == 20000
-    assert report["regressor"] == "regressor.geometry" and "yaw_over_10" in report["held_out"]["by_condition"]
+    assert report["regressor"] == "regressor.appearance" and "yaw_over_10" in report["held_out"]["by_condition"]
+    assert report["people"]["strength"] == 1.0 and report["performers"]["samples"] > 0   # trained on varied people
     assert report["held_out"]["mae"] <= 0.05 and report["held_out"]["mae"] < report["held_out"]["baseline_zeros_mae"]

@@ -44,20 +44,21 @@ def trained(tmp_path_factory):
     folder = tmp_path_factory.mktemp("train")
     out = folder / "m.onnx"
     code = main(["rig", "train", str(FACS50), "--samples", "400", "--epochs", "60", "--out", str(out),
-                 "--save-data", str(folder / "data.npz"), "--workers", "2", "--quiet"])
+                 "--save-data", str(folder / "data.npz"), "--workers", "2", "--performers", "1", "--quiet"])
     assert code == 0
     return folder, out, json.loads((folder / "report.json").read_text())
 
 
 def test_train_writes_a_mapper_that_mapper_mlp_accepts(trained, rig):
     folder, out, report = trained
+    from facegraph.plugins.face.regressor_appearance import LOOK_NAMES
     from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES
 
     mapper = load_onnx_mapper(out)
-    assert mapper.regressor == "facegraph.geometry478"             # the default stage 1: landmark offsets
-    assert mapper.input_names == OFFSET_NAMES and mapper.output_names == rig.names
+    assert mapper.regressor == "facegraph.geometry478+appearance"   # the default stage 1: offsets + appearance
+    assert mapper.input_names == OFFSET_NAMES + LOOK_NAMES and mapper.output_names == rig.names
     meta = {p.key: p.value for p in onnx.load(str(out)).metadata_props}
-    assert meta["rig"] == "facs50" and meta["stage1"] == "regressor.geometry" and meta["renderer"] == "builtin"
+    assert meta["rig"] == "facs50" and meta["stage1"] == "regressor.appearance" and meta["renderer"] == "builtin"
     assert meta["mirror"] == "true" and report["mirror"] is True and mapper.trained_mirror is True   # the default
     ops = [n.op_type for n in onnx.load(str(out)).graph.node]
     # the default mapper: the blendshape solve (Gemm, warm start, 100 projected-gradient steps),
@@ -65,7 +66,15 @@ def test_train_writes_a_mapper_that_mapper_mlp_accepts(trained, rig):
     assert ops[:3] == ["Gemm", "MatMul", "Clip"] and ops[-4:] == ["Gemm", "LeakyRelu", "Gemm", "Clip"]
     assert ops.count("Clip") == 1 + 100 + 1 and meta["mapper"] == "solve+mlp"
     data = DataSet.load(folder / "data.npz")
-    assert data.features.shape == (report["samples"]["used"], 1434) and data.weights.shape[1] == 50
+    assert data.features.shape == (report["samples"]["used"], 3198) and data.weights.shape[1] == 50
+    # on varied people (the default), four samples a person and a view; scored on held-out people too
+    assert report["people"]["strength"] == 1.0 and report["people"]["samples_per_person"] == 4
+    assert 2.0 < report["people"]["moved_rms_percent"] < 3.0 and report["performers"]["samples"] == 100
+    assert len(report["performers"]["per_person_mae_active"]) == 1 and "solve_alone" in report["performers"]
+    assert (folder / "report.png").stat().st_size > 10_000
+    same_view = data.views.reshape(-1, 4, data.views.shape[1]) if len(data.views) % 4 == 0 else None
+    if same_view is not None:   # no face dropped: each person's four samples share a view
+        assert np.allclose(same_view, same_view[:, :1], equal_nan=True)
     # augmented: a quarter of the samples frontal, the rest with a head turn, framing and light of their own
     assert data.views.shape == (report["samples"]["used"], 11) and 0.1 < data.views[:, 10].mean() < 0.45
     assert np.abs(data.views[:, 0]).max() > 10 and np.abs(data.views[:, 0]).max() <= 15
@@ -89,7 +98,7 @@ def test_train_mapper_kinds_from_the_saved_data(trained, tmp_path, cli, kind, op
     written = json.loads((tmp_path / "report.json").read_text())
     assert written["model"]["kind"] == kind and written["held_out"]["samples"] == report["held_out"]["samples"]
     mapper = load_onnx_mapper(out)
-    assert mapper.run(np.zeros(1434, np.float32)).shape == (50,)
+    assert mapper.run(np.zeros(3198, np.float32)).shape == (50,)
 
 
 def test_report_counts_rejections_drops_and_times(trained):
