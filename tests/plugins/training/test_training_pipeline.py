@@ -133,6 +133,21 @@ def test_eval_reports_mae_on_fresh_renders(trained, cli):
     assert code == 0 and generic["held_out"]["mae"] != result["held_out"]["mae"]
 
 
+
+def test_eval_on_other_people_writes_its_picture(trained, cli, tmp_path):
+    """rig eval takes the mapper's stage 1 (appearance) by itself; --people scores held-out people."""
+    _, out, _ = trained
+    code, stdout, err = cli("rig", "eval", FACS50, out, "--samples", "16", "--workers", "1", "--quiet",
+                            "--people", "1", "--json", tmp_path / "eval.json")
+    assert code == 0, err
+    result = json.loads(stdout)
+    assert result["people"]["stream"] == 0x9E1 and result["people"]["strength"] == 1.0   # the performers' stream
+    assert (tmp_path / "eval.png").stat().st_size > 10_000
+    code, _, err = cli("rig", "eval", FACS50, out, "--samples", "4", "--workers", "1", "--quiet", "--regressor",
+                       "geometry")
+    assert code == 1 and "trained on 'facegraph.geometry478+appearance'" in err
+
+
 def test_eval_refuses_a_mapper_of_another_rig(tmp_path, trained, cli):
     _, out, _ = trained
     other = tmp_path / "rig.yaml"
