@@ -168,9 +168,9 @@ def performer_scores(rig, models: dict, data: DataSet, person: np.ndarray, count
     return out
 
 
-def compare(rig, data: DataSet, options: TrainOptions) -> tuple[dict, dict]:
+def compare(rig, data: DataSet, options: TrainOptions, rows=ROWS) -> tuple[dict, dict]:
     results, models = {}, {}
-    for stage1, kind in ROWS:
+    for stage1, kind in rows:
         started = time.monotonic()
         fitted, held, _ = fit(subset(data, VARIANTS[stage1]), replace(options, mapper=kind), rig.names,
                               rig.threshold)
@@ -210,6 +210,8 @@ def main() -> int:
     parser.add_argument("--identities", help="ict_identities.npz: performers of the ICT FaceKit (ict52)")
     parser.add_argument("--skip", nargs="*", default=[], choices=("dense", "turned_head"),
                         help="sections to leave out")
+    parser.add_argument("--rows", nargs="*", default=None, metavar="STAGE1/KIND",
+                        help="train only these rows (e.g. appearance/solve+mlp; none: score only --committed files)")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args()
     rig = load_rig(args.rig)
@@ -223,7 +225,8 @@ def main() -> int:
         sparse = make_dataset(rig, data_options(args, samples=args.samples, augment=True))
         if args.save_data:
             sparse.save(args.save_data)
-    out["sparse"], models = compare(rig, sparse, options)
+    rows = ROWS if args.rows is None else [r for r in ROWS if "/".join(r) in args.rows]
+    out["sparse"], models = compare(rig, sparse, options, rows)
     out["sparse"]["samples"] = {"used": len(sparse.weights), "no_face": sparse.dropped,
                                 "render_stage1_per_s": sparse.seconds.get("samples_per_s")}
 
@@ -267,7 +270,7 @@ def main() -> int:
                                      "yaw_15": score(models[name], turned, name, rig),
                                      "frontal_generic_neutral": score(models[name], generic, name, rig)}
                               for name in ("appearance/solve+mlp", "appearance/solve", "geometry/solve+mlp",
-                                           "geometry/solve", "geometry/mlp", "blendshapes/mlp")}
+                                           "geometry/solve", "geometry/mlp", "blendshapes/mlp") if name in models}
     out["machine"]["load_average_end"] = os.getloadavg()
     json.dump(out, sys.stdout, indent=1)
     print()

@@ -109,8 +109,9 @@ def train_arguments(parser: argparse.ArgumentParser) -> None:
                              "framing, light and background)")
     parser.add_argument("--people", type=float, default=None, metavar="STRENGTH",
                         help="render each sample on a varied person (face shape and colouring; 4 samples per "
-                             "person and view) read against that person's neutral: 1 (the default with the "
-                             "builtin renderer) is about the spread of real faces, 0 the rig's own face only")
+                             "person and view) read against that person's neutral, head frontal, under the same "
+                             "camera: 1 (the default with the builtin renderer) is about the spread of real "
+                             "faces, 0 the rig's own face only")
     parser.add_argument("--performers", type=int, default=3, metavar="N",
                         help="the report also scores the mapper on N held-out varied people, 100 frontal "
                              "expressions each (default 3; 0: none)")
@@ -148,8 +149,9 @@ def eval_arguments(parser: argparse.ArgumentParser) -> None:
                         help="score on varied people of a seed stream training never draws (e.g. 1), each read "
                              "against their own neutral; default 0: the rig's own face")
     parser.add_argument("--neutral", choices=("rig", "generic"), default="rig",
-                        help="regressor.geometry's reference: rig (default), the rig's neutral render as in "
-                             "training; generic: the generic face a still gets with no reference (its cost)")
+                        help="the stage 1's neutral reference: rig (default), the rig's neutral render; generic: "
+                             "none given, what a still with no reference gets (its own fitted neutral, or the "
+                             "generic face with --regressor-config still_neutral=false): its cost")
     view_arguments(parser)
     parser.add_argument("mapper", metavar="MAPPER.onnx", help="mapper file from `facegraph rig train`")
     parser.add_argument("--json", metavar="OUT.json", help="also write the report here")

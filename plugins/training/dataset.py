@@ -18,8 +18,11 @@ Routes:
 
 With `people` (route builtin, `rig train --people`), sample k is rendered on person k // group
 (rigs/people.py: a varied face shape and colouring, or a performer of an identity model) and read
-against that person's own neutral rendered in the sample's view; the neutral is read again
-whenever the person or the view changes.
+against that person's own neutral rendered by the sample's camera (light, framing, background) with
+the head frontal, as a live performer's neutral is their resting face while each frame turns its
+own way (the same view for both taught nothing about turned heads: the appearance mapper's active
+error went 0.126 -> 0.277 at yaw 15 against a frontal neutral); the neutral is read again whenever
+the person or the view changes.
 """
 
 from __future__ import annotations
@@ -161,12 +164,21 @@ def _build_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutra
     _worker["people"], _worker["neutral"] = people, neutral
 
 
+def neutral_view(view):
+    """The camera of `view` with the head turned to the front: how a live neutral is seen (the same camera,
+    light and framing; a resting face captured or estimated near frontal while each frame turns its own way)."""
+    from dataclasses import replace
+
+    return replace(view, yaw=0.0, pitch=0.0, roll=0.0)
+
+
 def _person_neutral(renderer, stage1, person, view, neutral: str) -> bool:
-    """Read this person's neutral in this view as the reference; False when the tracker finds no face."""
+    """Read this person's neutral, in this view's camera with the head frontal, as the reference; False when
+    the tracker finds no face."""
     if not (stage1.takes_neutral and neutral == "rig"):
         return True
     geometry = renderer.geometry
-    image = renderer.render_vertices(geometry.neutral + person.offset, view, colors=person.colors)
+    image = renderer.render_vertices(geometry.neutral + person.offset, neutral_view(view), colors=person.colors)
     try:
         stage1.use_neutral(image)
     except FacegraphError:
@@ -186,7 +198,7 @@ def _render_chunk(task: tuple[int, np.ndarray, list | None]) -> tuple[int, np.nd
         view = views[i] if views else FRONTAL
         if people is not None:
             index = (start + i) // people.group
-            if current != (index, view):   # a new person or view: its neutral, in this view
+            if current != (index, view):   # a new person or view: its neutral, in this view's camera
                 if current is None or current[0] != index:
                     person = people.person(renderer.geometry, index)
                 current = (index, view)
@@ -215,7 +227,7 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
     `engine` "ray" (route builtin): `workers` Ray actors at `address` instead of the process pool,
     the same rows (ray_pool.py). `mirror`: the face mesh also reads each crop flipped and averages
     (facemesh.py), as landmarks.facemesh with `mirror: true`. `people` (route builtin): whose face
-    each row is rendered on (PeopleSpec), each read against that person's neutral in its view.
+    each row is rendered on (PeopleSpec), each read against that person's neutral under its camera (head frontal).
     """
     if neutral not in ("rig", "generic"):
         raise FacegraphError(f"--neutral: expected rig or generic, found {neutral!r}")

@@ -68,7 +68,7 @@ class DataOptions:
     # error at twice the model's time (docs/benchmarks.md); None (rig eval): as the mapper was trained
     mirror: bool | None = True
     # other people (rigs/people.py): each sample on a varied face shape and colouring of this strength,
-    # read against that person's neutral in the sample's view (0: the rig's own face)
+    # read against that person's neutral under the sample's camera, head frontal (0: the rig's own face)
     people: float | None = 0.0     # None: 1 with the builtin renderer (which can), else 0
     people_stream: int = TRAINING_STREAM
     people_group: int = 4           # samples per person and view (the neutral is read once per group)

@@ -59,12 +59,12 @@ def test_a_person_renders_as_another_face(rig):
 
 
 @pytest.mark.requires_model
-def test_each_sample_is_read_against_its_own_persons_neutral_in_its_view(rig):
-    """A neutral expression on a varied person, turned, reads as no expression: its reference is that
-    person in that view; the rig's own frontal neutral would leave the person's shape in the offsets."""
+def test_each_sample_is_read_against_its_own_persons_neutral_in_its_camera(rig):
+    """A neutral expression on a varied person reads as no expression: its reference is that person under
+    that camera and light; the rig's own frontal neutral would leave the person's shape in the offsets."""
     info = resolve("geometry")
     zeros = np.zeros((4, len(rig.names)), np.float32)
-    view = View(yaw=10, light_azimuth=20)
+    view = View(light_azimuth=20, zoom=0.95, background=(0.3, 0.3, 0.3))
     people = PeopleSpec(strength=1.5, group=2)
     on_people = build_features(rig, zeros, info, workers=1, views=[view] * 4, people=people)
     on_rig = build_features(rig, zeros, info, workers=1, views=[view] * 4)
@@ -74,6 +74,27 @@ def test_each_sample_is_read_against_its_own_persons_neutral_in_its_view(rig):
     # the appearance channel reads the person's own neutral look too
     looks = build_features(rig, zeros[:2], resolve("appearance"), workers=1, people=people)
     assert np.abs(looks.features).max() < 1e-4
+
+
+@pytest.mark.requires_model
+def test_a_turned_sample_is_read_against_the_persons_frontal_neutral_under_its_light(rig):
+    """As live: the neutral is the resting face seen by the same camera, not turned with each frame."""
+    from facegraph.plugins.rigs.render import Renderer
+    from facegraph.plugins.training.stage1 import Stage1
+
+    turned = View(yaw=12, pitch=-6, roll=4, light_azimuth=25)
+    weights = np.zeros((1, len(rig.names)), np.float32)
+    weights[0, rig.names.index("AU26")] = 0.8
+    people = PeopleSpec(strength=1.0, group=1)
+    got = build_features(rig, weights, resolve("geometry"), workers=1, views=[turned], people=people, mirror=False)
+    person = people.person(rig.geometry(), 0)
+    renderer = Renderer.for_rig(rig, 256)
+    stage1 = Stage1.create("geometry")
+    stage1.use_neutral(renderer.render_vertices(rig.geometry().neutral + person.offset, View(light_azimuth=25),
+                                                colors=person.colors))
+    expected = stage1.from_image(renderer.render_vertices(person.deformed(rig.geometry(), weights[0]), turned,
+                                                          colors=person.colors))
+    assert np.allclose(got.features[0], expected, atol=1e-4)
 
 
 def test_identity_people_are_coefficient_rows_of_modes(rig, tmp_path):
