@@ -375,6 +375,8 @@ def _kept_rows(data: DataSet, n: int) -> np.ndarray:
 
 def train_rig(rig, options: TrainOptions) -> dict:
     """The whole `rig train`: writes the ONNX mapper and its report; returns the report."""
+    if options.performers < 0 or options.performer_samples < 1:
+        raise FacegraphError(f"--performers: expected 0 or more, found {options.performers}")
     info = stage1_info(options)
     started = time.monotonic()
     load_start = os.getloadavg()

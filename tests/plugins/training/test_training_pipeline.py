@@ -362,3 +362,10 @@ def test_a_rig_whose_neutral_shows_no_face_is_one_line_not_a_hang(tmp_path, cli)
                        "--quiet")
     assert code == 1 and "finds no face on the rig's neutral render" in err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_bad_people_and_performers_values_are_one_line_before_any_work(tmp_path, cli):
+    for flag, value, message in (("--performers", "-1", "--performers: expected 0 or more, found -1"),
+                                 ("--people", "5", "--people: expected a strength in 0..3")):
+        code, _, err = cli("rig", "train", FACS50, flag, value, "--out", tmp_path / "m.onnx", "--quiet")
+        assert code == 1 and message in err and "Traceback" not in err and not (tmp_path / "m.onnx").exists()
