@@ -64,6 +64,8 @@ def main() -> int:
         swap = swapped_index(names)
         smile = [names.index(n) for n in args.smile.split(",") if n in names]
         regressor = regressor_for(mapper.regressor, DataOptions())
+        if regressor is None:
+            sys.exit(f"benchmarks: {path}: no registered stage 1 gives its coefficient set {mapper.regressor!r}")
         for still in (True, False):
             stage1 = Stage1.create(regressor, mirror=mapper.trained_mirror is True, pose=False, still_neutral=still)
 

@@ -69,7 +69,7 @@ def main() -> int:
                "appearance_minus_geometry_ms": round(medians["appearance"] - medians["geometry"], 4),
                "mappers": {"geometry": args.geometry_mapper, "appearance": args.appearance_mapper},
                "backends": {name: mapper.backend for name, (_, mapper) in sides.items()},
-               "load_average": os.getloadavg()}, sys.stdout, indent=1)
+               "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None}, sys.stdout, indent=1)
     print()
     return 0
 

@@ -39,6 +39,7 @@ import argparse
 import json
 import os
 import sys
+import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -98,7 +99,7 @@ def identity_people(rig, args) -> PeopleSpec:
     import generate
 
     cache = Path(args.identities).with_suffix("").name + f"_on_{rig.name}.npz"
-    path = Path(os.environ.get("TMPDIR", "/tmp")) / cache
+    path = Path(tempfile.gettempdir()) / cache
     if not path.exists():
         modes, neutral = generate.identity_modes(Path(args.identities).with_name("ict_facekit.npz"),
                                                  Path(args.identities))
@@ -106,7 +107,8 @@ def identity_people(rig, args) -> PeopleSpec:
             sys.exit(f"benchmarks: {args.identities}: the FaceKit cut does not give {rig.name}'s vertices")
         np.savez(path, modes=modes)
     rng = np.random.default_rng(0x1D)
-    rows = tuple(tuple(float(c) for c in rng.uniform(-3, 3, 7)) for _ in range(args.performers))
+    count = len(np.load(path)["modes"])
+    rows = tuple(tuple(float(c) for c in rng.uniform(-3, 3, count)) for _ in range(args.performers))
     return PeopleSpec(group=args.per_performer, modes=str(path), coefficients=rows)
 
 
@@ -242,7 +244,7 @@ def main() -> int:
 
     if any(shape.arkit for shape in rig.shapes):   # a shape without an ARKit name gets 0
         _, _, test = split(len(sparse.weights), options.val_fraction, options.test_fraction, options.seed)
-        scores = np.hstack([sparse.features[test][:, OFFSETS:], np.zeros((len(test), 1), np.float32)])
+        scores = np.hstack([sparse.features[test][:, LOOKS:], np.zeros((len(test), 1), np.float32)])
         index = [SCORE_NAMES.index(shape.arkit[0]) if shape.arkit else -1 for shape in rig.shapes]
         renamed = np.clip(scores[:, index], 0, 1)
         out["rename_baseline"] = summary(error_report(renamed, sparse.weights[test], rig.names, rig.threshold))
@@ -262,7 +264,7 @@ def main() -> int:
                                    "paper": {"mae": 0.07, "trivial": 0.25}}
 
     if args.eval_samples and "turned_head" not in args.skip:
-        fresh = dict(samples=args.eval_samples, seed=1_000_003)
+        fresh = dict(samples=args.eval_samples, seed=1_000_003, people_stream=PERFORMER_STREAM)   # unseen faces
         frontal = make_dataset(rig, data_options(args, **fresh))
         turned = make_dataset(rig, data_options(args, **fresh, view=View(yaw=15)))
         generic = make_dataset(rig, data_options(args, **fresh, neutral="generic"))

@@ -16,8 +16,10 @@ The neutral reference, in order of precedence:
 3. `estimated` (video mode, `estimate: true`): the per-coordinate median of the faces of the
    last 600 frames (one in four), used once 29 were seen: the performer's resting face, with no
    capture;
-4. `generic`: MediaPipe's canonical face (neutral.py). Image mode (stills) keeps no state
-   across images, so a still with neither 1 nor 2 is read against the generic face.
+4. `fitted` (`still_neutral: true`, the default): the face's own neutral fitted from the one image,
+   identity apart from expression (still_neutral.py); image mode (stills) keeps no state across
+   images, so a still with neither 1 nor 2 is read so; with `still_neutral: false`, `generic`:
+   MediaPipe's canonical face (neutral.py).
 Each face's meta["neutral"] says which was used; changes are logged.
 """
 
@@ -187,9 +189,10 @@ class GeometryRegressor(Regressor):
         return None
 
     def use_neutral(self, face: FaceInput) -> None:
-        """The rig's neutral render (or a person's, in the same view) as the reference (training, `rig eval`)."""
-        self.fixed = ("rig", CanonicalFrame(face.landmarks.points))
-        self.fixed_look = self.look(face.frame, face.landmarks.points)
+        """The rig's neutral render (or a person's) as the reference (training, `rig eval`); ValueError for a face
+        it cannot read, the reference unchanged."""
+        frame, look = CanonicalFrame(face.landmarks.points), self.look(face.frame, face.landmarks.points)
+        self.fixed, self.fixed_look = ("rig", frame), look
 
     def look_reference(self, label: str, track_id: int, mirrored: bool, own: np.ndarray) -> np.ndarray:
         """The neutral's look for the reference `label`; `own` (the face's) when there is none: no change."""

@@ -22,7 +22,8 @@ against that person's own neutral rendered by the sample's camera (light, framin
 the head frontal, as a live performer's neutral is their resting face while each frame turns its
 own way (the same view for both taught nothing about turned heads: the appearance mapper's active
 error went 0.126 -> 0.277 at yaw 15 against a frontal neutral); the neutral is read again whenever
-the person or the view changes.
+the person or the view changes. Without people, a sample under camera conditions is read
+against the rig's own neutral seen the same way (head frontal).
 """
 
 from __future__ import annotations
@@ -162,6 +163,7 @@ def _build_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutra
         stage1.use_neutral(renderer.render(np.zeros(len(rig.names), np.float32)))  # the rig's own neutral
     _worker["renderer"], _worker["stage1"] = renderer, stage1
     _worker["people"], _worker["neutral"] = people, neutral
+    _worker["rig_neutral_view"], _worker["rig_neutral_usable"] = FRONTAL, True   # the neutral just read
 
 
 def neutral_view(view):
@@ -181,7 +183,18 @@ def _person_neutral(renderer, stage1, person, view, neutral: str) -> bool:
     image = renderer.render_vertices(geometry.neutral + person.offset, neutral_view(view), colors=person.colors)
     try:
         stage1.use_neutral(image)
-    except FacegraphError:
+    except (FacegraphError, ValueError):   # no face, or landmarks the regressor cannot align
+        return False
+    return True
+
+
+def _rig_neutral(renderer, stage1, view, neutral: str) -> bool:
+    """The rig's own neutral under `view` (head frontal) as the reference, as people's are; False: unreadable."""
+    if not (stage1.takes_neutral and neutral == "rig"):
+        return True
+    try:
+        stage1.use_neutral(renderer.render(np.zeros(len(renderer.geometry.deltas), np.float32), view))
+    except (FacegraphError, ValueError):
         return False
     return True
 
@@ -207,6 +220,12 @@ def _render_chunk(task: tuple[int, np.ndarray, list | None]) -> tuple[int, np.nd
                 continue
             image = renderer.render_vertices(person.deformed(renderer.geometry, w), view, colors=person.colors)
         else:
+            seen = neutral_view(view)
+            if views and seen != _worker.get("rig_neutral_view", FRONTAL):   # the rig's neutral under this camera
+                _worker["rig_neutral_view"] = seen
+                _worker["rig_neutral_usable"] = _rig_neutral(renderer, stage1, seen, _worker["neutral"])
+            if not _worker.get("rig_neutral_usable", True):
+                continue
             image = renderer.render(w, view)
         coefficients = stage1.from_image(image)
         if coefficients is not None:

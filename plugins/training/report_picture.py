@@ -5,7 +5,7 @@
 Top: one bar pair per shape, the active-weight MAE on held-out renders of the rig (blue) and on the
 held-out performers (orange), with the rig's threshold scale (0 .. 0.5) drawn as grid lines. Below:
 the `count` held-out samples the mapper got most wrong, each as the truth rendered on the rig next
-to the rig rendered with the mapper's weights (frontal), with the sample's MAE and its three
+to the rig rendered with the mapper's weights (frontal), with the sample's MAE and its two
 largest errors named. A rigger sees at a glance which shapes to look at and what goes wrong.
 """
 
@@ -15,6 +15,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+
+from facegraph.engine.errors import FacegraphError
 
 BAR_SCALE = 0.5      # active MAE at the bars' full height
 TILE = 140
@@ -84,6 +86,11 @@ def write_picture(rig, path: str | Path, held_out: dict, performers: dict | None
     if len(truth):
         parts.append(_sheet(rig, np.asarray(truth, np.float32), np.asarray(predicted, np.float32), count, width))
     path = Path(path)
-    if not cv2.imwrite(str(path), np.vstack(parts)):
-        raise OSError(f"cannot write {path}")
+    ok, encoded = cv2.imencode(".png", np.vstack(parts))   # not imwrite: it fails on non-ASCII paths on Windows
+    try:
+        if not ok:
+            raise OSError("PNG encoding failed")
+        path.write_bytes(encoded.tobytes())
+    except OSError as exc:
+        raise FacegraphError(f"{path}: cannot write the report picture: {getattr(exc, 'strerror', None) or exc}") from None
     return path

@@ -1,12 +1,12 @@
 """Fit the still-neutral model (plugins/face/still_neutral.py) from renders of the sample rigs on varied people.
 
-    .venv/bin/python -m facegraph.plugins.training.still_neutral_fit [--people 600] [--expressions 2000]
+    .venv/bin/python -m facegraph.plugins.training.still_neutral_fit [--people 500] [--expressions 1500]
         [--out plugins/face/data/still_neutral.npz]
 
 For each rig (facs50, ict52): `--people` varied people (rigs/people.py, strength 1.5, a seed stream of
 their own: neither training's nor the held-out performers'), each rendered neutral in a random view and
 read against the generic face (the identities); and `--expressions` random sparse expressions on
-varied people, each read against its person's neutral in its view (the expressions). Read as the
+varied people, each read against its person's neutral (head frontal, the same camera) (the expressions). Read as the
 graphs read (face mesh mirror averaging). Prints what it wrote and how long each part took.
 """
 
@@ -48,8 +48,8 @@ def offsets(rig_path: str, people: int, expressions: int, workers: int, seed: in
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--people", type=int, default=600, help="people per rig (default 600)")
-    parser.add_argument("--expressions", type=int, default=2000, help="expressions per rig (default 2000)")
+    parser.add_argument("--people", type=int, default=500, help="people per rig (default 500)")
+    parser.add_argument("--expressions", type=int, default=1500, help="expressions per rig (default 1500)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default=str(DEFAULT_PATH))
     args = parser.parse_args(argv)

@@ -389,6 +389,8 @@ def train_rig(rig, options: TrainOptions) -> dict:
         if options.mirror is not None and data.meta.get("mirror") is not None and options.mirror != read:
             raise FacegraphError(f"--data {options.data}: its renders were read {'with' if read else 'without'} "
                                  f"mirror averaging; leave out --{'no-' if read else ''}mirror, or render them again")
+        if options.mirror is None:   # the performers are then read as the data set was
+            options = dataclasses.replace(options, mirror=read)
     else:
         if options.mirror is None:   # not given: the default reading
             options = dataclasses.replace(options, mirror=True)

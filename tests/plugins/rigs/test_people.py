@@ -69,8 +69,13 @@ def test_each_sample_is_read_against_its_own_persons_neutral_in_its_camera(rig):
     on_people = build_features(rig, zeros, info, workers=1, views=[view] * 4, people=people)
     on_rig = build_features(rig, zeros, info, workers=1, views=[view] * 4)
     assert on_people.found.all() and on_rig.found.all()
-    own = np.abs(on_people.features).mean()
-    assert own < 0.02 and np.abs(on_rig.features).mean() > 5 * own
+    # without people the rig's own neutral is read under the same camera too: both read no expression
+    assert np.abs(on_people.features).mean() < 0.02 and np.abs(on_rig.features).mean() < 0.02
+    rig_neutral = build_features(rig, zeros[:1], info, workers=1)           # the rig's frontal default camera
+    person_neutral = build_features(rig, zeros[:1], info, workers=1, people=people, neutral="generic")
+    generic_rig = build_features(rig, zeros[:1], info, workers=1, neutral="generic")
+    assert np.abs(person_neutral.features - generic_rig.features).mean() > 0.2   # another face shape
+    assert np.abs(rig_neutral.features).max() < 1e-6
     # the appearance channel reads the person's own neutral look too
     looks = build_features(rig, zeros[:2], resolve("appearance"), workers=1, people=people)
     assert np.abs(looks.features).max() < 1e-4
