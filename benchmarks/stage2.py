@@ -50,9 +50,9 @@ from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.rigs.view import View
 from facegraph.plugins.face.blendshapes import NAMES as SCORE_NAMES
 from facegraph.plugins.rigs.people import PERFORMER_STREAM
-from facegraph.plugins.training.dataset import PeopleSpec, build_features
+from facegraph.plugins.training.dataset import PeopleSpec
 from facegraph.plugins.training.trainer import (DataOptions, DataSet, TrainOptions, error_report, fit, make_dataset,
-                                                split, stage1_info)
+                                                split)
 
 ROOT = Path(__file__).resolve().parents[1]
 OFFSETS = 1434
@@ -119,26 +119,16 @@ def performer_sets(rig, args) -> tuple[DataSet, np.ndarray, dict]:
                            people_stream=PERFORMER_STREAM, people_group=args.per_performer, max_active=3)
     if args.identities:
         people = identity_people(rig, args)
-        options = replace(options, people=0.0)
-        from facegraph.plugins.training.sampling import sample_weights
-        info = stage1_info(options)
-        sampled = sample_weights(rig.names, rig.rules, n, options.seed, max_active=options.max_active,
-                                 threshold=rig.threshold)
-        feats = build_features(rig, sampled.weights, info, "builtin", options.size, options.workers, "",
-                               people=people, mirror=args.mirror)
-        data = DataSet(sampled.weights[feats.found], feats.features[feats.found], sampled.drawn, sampled.rejected,
-                       feats.dropped)
+        data = make_dataset(rig, options, people)
         who = {"kind": "ICT FaceKit identity modes 3-9, coefficients U(-3, 3)",
                "coefficients": [list(r) for r in people.coefficients], "expressions": "1-3 active shapes"}
-        person = np.arange(n)[feats.found] // args.per_performer
     else:
         data = make_dataset(rig, options)
         geometry = rig.geometry()
         spec = PeopleSpec(1.0, args.per_performer, PERFORMER_STREAM)
         who = {"kind": "varied people (rigs/people.py), performer stream",
                "moved": [spec.person(geometry, k).moved(geometry) for k in range(args.performers)]}
-        person = data.meta["kept"] // args.per_performer
-    return data, person, who
+    return data, data.kept // args.per_performer, who
 
 
 def file_scores(rig, path: str, data: DataSet, person: np.ndarray, count: int) -> dict:
@@ -148,25 +138,30 @@ def file_scores(rig, path: str, data: DataSet, person: np.ndarray, count: int) -
     mapper = load_onnx_mapper(path)
     columns = {"facegraph.geometry478": VARIANTS["geometry"], "facegraph.geometry478+appearance": VARIANTS["appearance"]}
     pred = np.clip(np.stack([mapper.run(row) for row in data.features[:, columns[mapper.regressor]]]), 0, 1)
-    per = [error_report(pred[person == k], data.weights[person == k], rig.names, rig.threshold) for k in range(count)]
-    return {"regressor": mapper.regressor, "mae": [p["mae"] for p in per], "mae_active": [p["mae_active"] for p in per]}
+    return {"regressor": mapper.regressor, **per_person(rig, pred, data, person, count)}
+
+
+def renamed(rig, features: np.ndarray) -> np.ndarray:
+    """`mapper.rename` of the 52 scores (the last columns) onto the rig's ARKit names; a shape without one gets 0."""
+    scores = np.hstack([features[:, LOOKS:], np.zeros((len(features), 1), np.float32)])
+    index = [SCORE_NAMES.index(shape.arkit[0]) if shape.arkit else -1 for shape in rig.shapes]
+    return np.clip(scores[:, index], 0, 1)
+
+
+def per_person(rig, pred: np.ndarray, data: DataSet, person: np.ndarray, count: int,
+               keys=("mae", "mae_active")) -> dict:
+    reports = [error_report(pred[person == k], data.weights[person == k], rig.names, rig.threshold)
+               for k in range(count)]
+    return {key: [r[key] for r in reports] for key in keys}
 
 
 def performer_scores(rig, models: dict, data: DataSet, person: np.ndarray, count: int) -> dict:
     out = {}
     for name, model in models.items():
         pred = np.clip(model.predict(data.features[:, VARIANTS[name.split("/")[0]]]), 0, 1)
-        per = [error_report(pred[person == k], data.weights[person == k], rig.names, rig.threshold)
-               for k in range(count)]
-        out[name] = {"mae": [p["mae"] for p in per], "mae_active": [p["mae_active"] for p in per],
-                     "mae_inactive": [p["mae_inactive"] for p in per]}
+        out[name] = per_person(rig, pred, data, person, count, ("mae", "mae_active", "mae_inactive"))
     if any(shape.arkit for shape in rig.shapes):
-        scores = np.hstack([data.features[:, LOOKS:], np.zeros((len(data.weights), 1), np.float32)])
-        index = [SCORE_NAMES.index(shape.arkit[0]) if shape.arkit else -1 for shape in rig.shapes]
-        renamed = np.clip(scores[:, index], 0, 1)
-        per = [error_report(renamed[person == k], data.weights[person == k], rig.names, rig.threshold)
-               for k in range(count)]
-        out["rename_baseline"] = {"mae": [p["mae"] for p in per], "mae_active": [p["mae_active"] for p in per]}
+        out["rename_baseline"] = per_person(rig, renamed(rig, data.features), data, person, count)
     return out
 
 
@@ -244,10 +239,8 @@ def main() -> int:
 
     if any(shape.arkit for shape in rig.shapes):   # a shape without an ARKit name gets 0
         _, _, test = split(len(sparse.weights), options.val_fraction, options.test_fraction, options.seed)
-        scores = np.hstack([sparse.features[test][:, LOOKS:], np.zeros((len(test), 1), np.float32)])
-        index = [SCORE_NAMES.index(shape.arkit[0]) if shape.arkit else -1 for shape in rig.shapes]
-        renamed = np.clip(scores[:, index], 0, 1)
-        out["rename_baseline"] = summary(error_report(renamed, sparse.weights[test], rig.names, rig.threshold))
+        out["rename_baseline"] = summary(error_report(renamed(rig, sparse.features[test]), sparse.weights[test],
+                                                      rig.names, rig.threshold))
 
     if args.performers:
         perf, person, who = performer_sets(rig, args)

@@ -163,7 +163,9 @@ def _build_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutra
         stage1.use_neutral(renderer.render(np.zeros(len(rig.names), np.float32)))  # the rig's own neutral
     _worker["renderer"], _worker["stage1"] = renderer, stage1
     _worker["people"], _worker["neutral"] = people, neutral
-    _worker["rig_neutral_view"], _worker["rig_neutral_usable"] = FRONTAL, True   # the neutral just read
+    # whose face is rendered (person index, Person; None: the rig's), and whose neutral under which camera is
+    # the reference now (the rig's, frontal: just read) and whether it could be read
+    _worker["person"], _worker["neutral_key"], _worker["neutral_usable"] = (None, None), (None, FRONTAL), True
 
 
 def neutral_view(view):
@@ -174,26 +176,21 @@ def neutral_view(view):
     return replace(view, yaw=0.0, pitch=0.0, roll=0.0)
 
 
-def _person_neutral(renderer, stage1, person, view, neutral: str) -> bool:
-    """Read this person's neutral, in this view's camera with the head frontal, as the reference; False when
-    the tracker finds no face."""
-    if not (stage1.takes_neutral and neutral == "rig"):
-        return True
-    geometry = renderer.geometry
-    image = renderer.render_vertices(geometry.neutral + person.offset, neutral_view(view), colors=person.colors)
-    try:
-        stage1.use_neutral(image)
-    except (FacegraphError, ValueError):   # no face, or landmarks the regressor cannot align
-        return False
-    return True
+def _render(renderer, person, weights: np.ndarray, view):
+    """A sample on `person`'s face (None: the rig's own)."""
+    if person is None:
+        return renderer.render(weights, view)
+    return renderer.render_vertices(person.deformed(renderer.geometry, weights), view, colors=person.colors)
 
 
-def _rig_neutral(renderer, stage1, view, neutral: str) -> bool:
-    """The rig's own neutral under `view` (head frontal) as the reference, as people's are; False: unreadable."""
+def _read_neutral(renderer, stage1, person, view, neutral: str) -> bool:
+    """Read `person`'s neutral (None: the rig's), in this view's camera with the head frontal, as the reference;
+    False when the tracker finds no face or the regressor cannot align it."""
     if not (stage1.takes_neutral and neutral == "rig"):
         return True
     try:
-        stage1.use_neutral(renderer.render(np.zeros(len(renderer.geometry.deltas), np.float32), view))
+        stage1.use_neutral(_render(renderer, person, np.zeros(len(renderer.geometry.deltas), np.float32),
+                                   neutral_view(view)))
     except (FacegraphError, ValueError):
         return False
     return True
@@ -203,31 +200,22 @@ def _render_chunk(task: tuple[int, np.ndarray, list | None]) -> tuple[int, np.nd
     start, weights, views = task
     if "error" in _worker:
         raise _worker["error"]
-    renderer, stage1, people = _worker["renderer"], _worker["stage1"], _worker.get("people")
+    renderer, stage1, people = _worker["renderer"], _worker["stage1"], _worker["people"]
     out = np.full((len(weights), len(stage1.names)), np.nan, np.float32)
     found = np.zeros(len(weights), bool)
-    current, person, usable = None, None, True
     for i, w in enumerate(weights):
         view = views[i] if views else FRONTAL
-        if people is not None:
-            index = (start + i) // people.group
-            if current != (index, view):   # a new person or view: its neutral, in this view's camera
-                if current is None or current[0] != index:
-                    person = people.person(renderer.geometry, index)
-                current = (index, view)
-                usable = _person_neutral(renderer, stage1, person, view, _worker["neutral"])
-            if not usable:
-                continue
-            image = renderer.render_vertices(person.deformed(renderer.geometry, w), view, colors=person.colors)
-        else:
-            seen = neutral_view(view)
-            if views and seen != _worker.get("rig_neutral_view", FRONTAL):   # the rig's neutral under this camera
-                _worker["rig_neutral_view"] = seen
-                _worker["rig_neutral_usable"] = _rig_neutral(renderer, stage1, seen, _worker["neutral"])
-            if not _worker.get("rig_neutral_usable", True):
-                continue
-            image = renderer.render(w, view)
-        coefficients = stage1.from_image(image)
+        index = None if people is None else (start + i) // people.group
+        if index != _worker["person"][0]:
+            _worker["person"] = (index, people.person(renderer.geometry, index))
+        person = _worker["person"][1]
+        key = (index, neutral_view(view))
+        if key != _worker["neutral_key"]:   # another face, or another camera: its neutral is the reference
+            _worker["neutral_key"] = key
+            _worker["neutral_usable"] = _read_neutral(renderer, stage1, person, view, _worker["neutral"])
+        if not _worker["neutral_usable"]:
+            continue
+        coefficients = stage1.from_image(_render(renderer, person, w, view))
         if coefficients is not None:
             out[i], found[i] = coefficients, True
     return start, out, found

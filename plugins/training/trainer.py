@@ -118,12 +118,14 @@ class DataSet:
     seconds: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
     views: np.ndarray | None = None  # (n, len(VIEW_COLUMNS)) the camera conditions of each sample
+    kept: np.ndarray | None = None   # (n,) the index of each row among the samples drawn (rows without a face
+                                     # are dropped); None for a data set loaded from a file
 
     def save(self, path: str | Path) -> None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         extra = {} if self.views is None else {"views": self.views}
         np.savez_compressed(path, weights=self.weights, features=self.features, **extra,
-                            meta=np.array(json.dumps({**{k: v for k, v in self.meta.items() if k != "kept"}, "version": DATA_VERSION, "drawn": self.drawn,
+                            meta=np.array(json.dumps({**self.meta, "version": DATA_VERSION, "drawn": self.drawn,
                                                       "rejected": self.rejected, "dropped": self.dropped,
                                                       "seconds": self.seconds})))
 
@@ -146,8 +148,10 @@ def _renderer_context(rig, options: DataOptions):
     return MayaRenderer(rig, options.maya_host, options.maya_port, options.size, options.maya_camera)
 
 
-def make_dataset(rig, options: DataOptions) -> DataSet:
-    """Sample weights by the rig's FACS rules and run each through the chosen renderer and stage 1."""
+def make_dataset(rig, options: DataOptions, people: PeopleSpec | None = None) -> DataSet:
+    """Sample weights by the rig's FACS rules and run each through the chosen renderer and stage 1.
+
+    `people` (e.g. identity-model performers) replaces the varied people the options ask for."""
     info = stage1_info(options)
     if options.renderer == "geometric" and tuple(info.regressor_class().needs) != ("landmarks",):
         raise FacegraphError(f"--renderer geometric: needs a stage 1 that reads landmarks (blendshapes), "
@@ -163,7 +167,7 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
     else:
         raise FacegraphError(f"--sampling: expected sparse or dense, found {options.sampling!r}")
     views = None
-    people = people_spec(options)
+    people = people if people is not None else people_spec(options)
     if options.view is not None:
         if options.renderer != "builtin":
             raise FacegraphError(f"--renderer {options.renderer}: renders frontal only; camera conditions "
@@ -201,9 +205,8 @@ def make_dataset(rig, options: DataOptions) -> DataSet:
             "mirror": None if options.renderer == "geometric" else bool(options.mirror),
             "views": "augmented" if options.view is None and views else ("fixed" if views else "frontal")}
     view_rows = view_table(views)[keep] if views else None
-    meta["kept"] = np.flatnonzero(keep)   # the sampled rows that found a face (not saved with the data set)
     return DataSet(sampled.weights[keep], feats.features[keep], sampled.drawn, sampled.rejected, feats.dropped,
-                   seconds, meta, view_rows)
+                   seconds, meta, view_rows, np.flatnonzero(keep))
 
 
 def people_spec(options: DataOptions) -> PeopleSpec | None:
@@ -357,20 +360,13 @@ def performer_report(rig, fitted: FittedMapper, options: TrainOptions) -> dict |
     if fitted.solve is not None and fitted.mlp is not None:
         alone = error_report(solved, data.weights, rig.names, rig.threshold)
         keep["solve_alone"] = {k: alone[k] for k in ("mae", "mae_active", "mae_inactive")}
-    # rows of person k are the samples k * per ... that found a face: recover each row's person
-    drawn = np.arange(options.performers * per)
-    person = drawn[_kept_rows(data, options.performers * per)] // per
+    person = data.kept // per   # rows of person k are the samples k * per ... that found a face
     keep["per_person_mae_active"] = [error_report(pred[person == k], data.weights[person == k], rig.names,
                                                   rig.threshold)["mae_active"] for k in range(options.performers)]
     keep["per_shape_mae_active"] = out["per_shape_mae_active"]
     keep["views"] = "frontal"
     keep["stream"] = PERFORMER_STREAM
     return keep
-
-
-def _kept_rows(data: DataSet, n: int) -> np.ndarray:
-    """Indices (of the n drawn samples) that the data set kept (a face was found)."""
-    return data.meta["kept"] if "kept" in data.meta else np.arange(n)
 
 
 def train_rig(rig, options: TrainOptions) -> dict:
