@@ -141,6 +141,52 @@ def file_scores(rig, path: str, data: DataSet, person: np.ndarray, count: int) -
     return {"regressor": mapper.regressor, **per_person(rig, pred, data, person, count)}
 
 
+def calibrated_scores(rig, args, data: DataSet, person: np.ndarray) -> dict:
+    """Each committed file calibrated to each performer from their simulated routine, against uncalibrated."""
+    import onnx
+
+    from facegraph.plugins.mappers import adapt, calibration
+    from facegraph.plugins.mappers.files import mapper_from_model
+    from facegraph.plugins.mappers.poses import poses_for
+    from facegraph.plugins.training.dataset import build_features
+    from facegraph.plugins.training.prompted import simulate
+    from facegraph.plugins.training.trainer import stage1_info
+
+    poses = poses_for(rig.shapes)
+    routine = simulate(rig.geometry().deltas, poses, args.performers)
+    spec = (replace(identity_people(rig, args), group=routine.group) if args.identities
+            else PeopleSpec(1.0, routine.group, PERFORMER_STREAM))
+    read = build_features(rig, routine.weights, stage1_info(data_options(args)), workers=args.workers,
+                          views=routine.views, mirror=args.mirror, people=spec)
+    out = {"poses": [p.name for p in poses], "holds": f"{len(routine.views)} renders ({routine.group} per performer)",
+           "no_face": read.dropped, "intensity": np.round(routine.intensity, 2).tolist()}
+    columns = {"facegraph.geometry478": VARIANTS["geometry"], "facegraph.geometry478+appearance": VARIANTS["appearance"]}
+    for path in args.committed:
+        model, _ = calibration.read_model(path)
+        meta = {p.key: p.value for p in model.metadata_props}
+        cols = columns[meta["regressor"]]
+        solve = calibration.trained_solve(model, path)
+        rows = {"mae": [], "mae_active": [], "uncalibrated_mae_active": [], "fit_s": [], "poses_used": []}
+        for k in range(args.performers):
+            neutral, held = routine.readings(read.features[:, cols], read.found, k)
+            started = time.monotonic()
+            adaptation = adapt.fit_performer(solve, neutral, held)
+            constants = adapt.calibrated_constants(solve, adaptation)
+            rows["fit_s"].append(round(time.monotonic() - started, 3))
+            copy = onnx.ModelProto()
+            copy.CopyFrom(model)
+            rows["poses_used"].append(len(held))
+            for label, mapper in (("", mapper_from_model(copy, path, "auto", constants)),
+                                  ("uncalibrated_", mapper_from_model(model, path))):
+                own = data.features[person == k][:, cols]
+                pred = np.clip(np.stack([mapper.run(r) for r in own]), 0, 1)
+                report = error_report(pred, data.weights[person == k], rig.names, rig.threshold)
+                for key in (("mae", "mae_active") if not label else ("mae_active",)):
+                    rows[label + key].append(report[key])
+        out[f"file:{path}"] = rows
+    return out
+
+
 def renamed(rig, features: np.ndarray) -> np.ndarray:
     """`mapper.rename` of the 52 scores (the last columns) onto the rig's ARKit names; a shape without one gets 0."""
     scores = np.hstack([features[:, LOOKS:], np.zeros((len(features), 1), np.float32)])
@@ -202,6 +248,10 @@ def main() -> int:
                         help="training renders on varied people of this strength, as rig train (0: the rig's face)")
     parser.add_argument("--performers", type=int, default=0, help="also score the mappers on this many other people")
     parser.add_argument("--per-performer", type=int, default=300, help="frontal expressions per performer")
+    parser.add_argument("--calibrate", action="store_true",
+                        help="with --performers and --committed: each performer goes through the calibration "
+                             "routine's prompted poses (imperfectly, training/prompted.py) and the files are scored "
+                             "calibrated to them against uncalibrated")
     parser.add_argument("--committed", nargs="*", default=[], metavar="MAPPER.onnx",
                         help="also score these mapper files (e.g. the committed one) on the performers")
     parser.add_argument("--identities", help="ict_identities.npz: performers of the ICT FaceKit (ict52)")
@@ -216,16 +266,20 @@ def main() -> int:
     out: dict = {"rig": rig.name, "mirror": args.mirror,
                  "machine": {"cpus": os.cpu_count(), "load_average_start": os.getloadavg()}}
 
-    if args.data:
-        sparse = load_saved(args.data, args.mirror)
-    else:
-        sparse = make_dataset(rig, data_options(args, samples=args.samples, augment=True))
-        if args.save_data:
-            sparse.save(args.save_data)
-    rows = ROWS if args.rows is None else [r for r in ROWS if "/".join(r) in args.rows]
-    out["sparse"], models = compare(rig, sparse, options, rows)
-    out["sparse"]["samples"] = {"used": len(sparse.weights), "no_face": sparse.dropped,
-                                "render_stage1_per_s": sparse.seconds.get("samples_per_s")}
+    models: dict = {}
+    if args.data or args.samples:
+        if args.data:
+            sparse = load_saved(args.data, args.mirror)
+        else:
+            sparse = make_dataset(rig, data_options(args, samples=args.samples, augment=True))
+            if args.save_data:
+                sparse.save(args.save_data)
+        rows = ROWS if args.rows is None else [r for r in ROWS if "/".join(r) in args.rows]
+        out["sparse"], models = compare(rig, sparse, options, rows)
+        out["sparse"]["samples"] = {"used": len(sparse.weights), "no_face": sparse.dropped,
+                                    "render_stage1_per_s": sparse.seconds.get("samples_per_s")}
+    else:   # --samples 0: the committed files only (e.g. --performers N --calibrate --committed FILE)
+        args.skip = ["dense", "turned_head"]
 
     if args.frontal_samples or args.frontal_data:
         if args.frontal_data:
@@ -237,7 +291,7 @@ def main() -> int:
         out["sparse_frontal"], _ = compare(rig, front, options)
         out["sparse_frontal"]["samples"] = {"used": len(front.weights), "no_face": front.dropped}
 
-    if any(shape.arkit for shape in rig.shapes):   # a shape without an ARKit name gets 0
+    if models and any(shape.arkit for shape in rig.shapes):   # a shape without an ARKit name gets 0
         _, _, test = split(len(sparse.weights), options.val_fraction, options.test_fraction, options.seed)
         out["rename_baseline"] = summary(error_report(renamed(rig, sparse.features[test]), sparse.weights[test],
                                                       rig.names, rig.threshold))
@@ -248,6 +302,8 @@ def main() -> int:
                              **performer_scores(rig, models, perf, person, args.performers)}
         for path in args.committed:
             out["performers"][f"file:{path}"] = file_scores(rig, path, perf, person, args.performers)
+        if args.calibrate:
+            out["performers"]["calibrated"] = calibrated_scores(rig, args, perf, person)
 
     if args.dense_samples and "dense" not in args.skip:
         drawn = int(round(args.dense_samples / (1 - options.val_fraction - options.test_fraction)))

@@ -23,6 +23,7 @@ BUILTIN_COMMANDS: tuple[str, ...] = (
     "facegraph.engine.cli_batch",
     "facegraph.engine.cli_keys",
     "facegraph.engine.cli_models",
+    "facegraph.plugins.mappers.calibrate_command",
     "facegraph.plugins.preview.cli",
     "facegraph.plugins.rigs.cli",
     "facegraph.plugins.sources.cli",

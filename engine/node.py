@@ -78,6 +78,8 @@ class NodeContext:
     running_mode: str = "video"
     # This node's timers, run on its own thread by the runtime; a test may drive them itself
     timers: Timers = field(default_factory=Timers)
+    # Ask the graph to stop as if its sources had ended (exit 0): a sink whose job is done (a routine)
+    request_stop: Callable[[], None] = lambda: None
 
     def after(self, delay: float, fn: Callable[[], object]) -> Timer:
         """Call `fn()` on the node's thread once, `delay` s from now (also after the inputs end)."""

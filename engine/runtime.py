@@ -308,7 +308,7 @@ class Runtime:
                               count_error=self.runners[nid].count_error,
                               connected=frozenset(self.graph.spec.node(nid).inputs),
                               running_mode=self.graph.running_modes.get(nid, "video"),
-                              timers=self.runners[nid].timers)
+                              timers=self.runners[nid].timers, request_stop=self.request_stop)
             try:
                 node.ctx = ctx
                 node.open(ctx)

@@ -123,6 +123,7 @@ class GeometryRegressor(Regressor):
         self.estimates: dict[int, tuple[NeutralEstimate, CanonicalFrame | None]] = {}
         self.look_estimates: dict[int, NeutralEstimate] = {}
         self.capturing: list[np.ndarray] | None = [] if c.capture else None
+        self.captures = 0
         self.capturing_looks: list[np.ndarray] = []
         self.folder = store.calibrations_dir(c.dir)
         self.scores = Blendshapes(bundle.load(c.model, bundle.BLENDSHAPES, c.threads, c.backend)) if c.scores else None
@@ -239,7 +240,8 @@ class GeometryRegressor(Regressor):
             values = np.concatenate([values, look - neutral_look])
         if self.scores is not None:
             values = np.concatenate([values, self.scores.scores(points)])
-        meta = {"neutral": label, "mirrored": face.landmarks.mirrored}
+        # captures: neutral captures finished in this run, so a routine can tell when offsets follow a new one
+        meta = {"neutral": label, "mirrored": face.landmarks.mirrored, "captures": self.captures}
         pose = None
         if self.pose is not None:
             pose, extra = self.pose(points, face.image_size)
@@ -294,6 +296,7 @@ class GeometryRegressor(Regressor):
     def _finish_capture(self) -> None:
         neutral = np.median(np.stack(self.capturing), axis=0)
         self.capturing = None
+        self.captures += 1
         self._warned_reading = False
         self.fixed = ("captured", CanonicalFrame(neutral))
         values = neutral.reshape(-1)

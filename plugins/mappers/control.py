@@ -8,6 +8,11 @@ attribute assignment, so at most the frame in flight uses the old mapping. A fil
 leaves the old mapper running. Either way the sender gets a reply on the same socket:
 `/facegraph/mapper/<node_id>/loaded "path"` or `/facegraph/mapper/<node_id>/error "why"`,
 and the result is logged (a failure is also counted as a node error).
+
+    /facegraph/mapper/<node_id>/calibrate  "NAME"
+
+(mapper.mlp) applies performer NAME's saved calibration to the running file the same way
+(the reply's text says what is now mapping).
 """
 
 from __future__ import annotations
@@ -32,12 +37,16 @@ class ControlServer:
     """Serves `load` messages for one node; `loader(path)` raises FacegraphError/ValueError when it refuses."""
 
     def __init__(self, node_id: str, host: str, port: int, loader: Callable[[str], str],
-                 on_error: Callable[[Exception], None] = lambda exc: None):
+                 on_error: Callable[[Exception], None] = lambda exc: None,
+                 calibrator: Callable[[str], str] | None = None):
         self.node_id = node_id
         self.loader = loader
+        self.calibrator = calibrator
         self.on_error = on_error
         dispatcher = Dispatcher()
         dispatcher.map(address(node_id, "load"), self._load, needs_reply_address=True)
+        if calibrator is not None:
+            dispatcher.map(address(node_id, "calibrate"), self._calibrate, needs_reply_address=True)
         dispatcher.set_default_handler(self._unknown, needs_reply_address=True)
         try:
             self.listener = OscListener(host, port, dispatcher, name=f"{node_id}-control")
@@ -51,16 +60,22 @@ class ControlServer:
         self.listener.send(builder.build().dgram, client)
 
     def _load(self, client, _address, *args) -> None:
+        self._run(client, self.loader, "load", "a file path", args)
+
+    def _calibrate(self, client, _address, *args) -> None:
+        self._run(client, self.calibrator, "calibrate", "a calibration name", args)
+
+    def _run(self, client, action: Callable[[str], str], verb: str, what: str, args: tuple) -> None:
         if len(args) != 1 or not isinstance(args[0], str):
-            self._fail(client, ValueError(f"load expects one string argument (a file path), found {args!r}"))
+            self._fail(client, ValueError(f"{verb} expects one string argument ({what}), found {args!r}"))
             return
         try:
-            message = self.loader(args[0])
+            message = action(args[0])
         except (FacegraphError, ValueError, OSError) as exc:
             self._fail(client, exc)
             return
         log.info("node '%s': %s", self.node_id, message)
-        self._reply(client, "loaded", args[0])
+        self._reply(client, "loaded", args[0] if verb == "load" else message)
 
     def _unknown(self, client, osc_address, *args) -> None:
         self._reply(client, "error", f"unknown address {osc_address}; use {address(self.node_id, 'load')} PATH")

@@ -44,7 +44,7 @@ class FileMapper(Mapper):
         try:
             return cls.load_file(config, getattr(config, cls.path_key))
         except MapperFileError as exc:
-            raise ConfigError(cls.path_key, str(exc)) from None
+            raise ConfigError(exc.field or cls.path_key, str(exc)) from None
 
     @classmethod
     def check_config(cls, config) -> None:
@@ -60,12 +60,13 @@ class FileMapper(Mapper):
         try:
             self._set(self.load_file(self.config, getattr(self.config, self.path_key)))
         except MapperFileError as exc:
-            raise NodeError(f"config '{self.path_key}': {exc}") from None
+            raise NodeError(f"config '{exc.field or self.path_key}': {exc}") from None
         self._lock = threading.Lock()  # one swap at a time; process() never waits on it
         self.control = None
         if self.config.control_port:
             self.control = ControlServer(self.id, self.config.control_host, self.config.control_port,
-                                         self.swap, on_error=lambda exc: ctx.count_error(exc))
+                                         self.swap, on_error=lambda exc: ctx.count_error(exc),
+                                         calibrator=getattr(self, "calibrate", None))
 
     def _set(self, mapping: MapperFile) -> None:
         # One tuple, assigned at once: process() sees the old or the new mapping, never a mix.

@@ -37,6 +37,8 @@ MAX_MAPPER_BYTES = 256 * MB   # a mapper is kilobytes to a few MB; a device or F
 class MapperFileError(FacegraphError):
     """A mapper file is unreadable or inconsistent; names the file and what is wrong."""
 
+    field = ""   # the config field at fault when not the file's own ("calibration")
+
 
 @dataclass(frozen=True)
 class MapperFile:
@@ -135,7 +137,6 @@ def _numpy_program(graph, inits: dict[str, np.ndarray]) -> Callable[[np.ndarray]
 def load_onnx_mapper(path: str | Path, backend: str = "auto") -> MapperFile:
     """Load an ONNX mapper and check its metadata and shapes; MapperFileError on any mismatch."""
     import onnx
-    from onnx import numpy_helper
 
     path = str(path)
     try:
@@ -146,6 +147,24 @@ def load_onnx_mapper(path: str | Path, backend: str = "auto") -> MapperFile:
         raise MapperFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except Exception as exc:  # onnx raises DecodeError and friends for a corrupt file
         raise MapperFileError(f"{path}: not a readable ONNX model ({type(exc).__name__})") from None
+    return mapper_from_model(model, path, backend)
+
+
+def initializers(model) -> dict[str, np.ndarray]:
+    """The ONNX graph's constants by name."""
+    from onnx import numpy_helper
+
+    return {i.name: numpy_helper.to_array(i) for i in model.graph.initializer}
+
+
+def mapper_from_model(model, path: str, backend: str = "auto", replace: dict | None = None) -> MapperFile:
+    """A loaded ONNX mapper's checks and runner; `replace` swaps initializers by name first (a calibration)."""
+    from onnx import numpy_helper
+
+    if replace:
+        for init in model.graph.initializer:
+            if init.name in replace:
+                init.CopyFrom(numpy_helper.from_array(np.asarray(replace[init.name], np.float32), init.name))
     meta = {p.key: p.value for p in model.metadata_props}
     for key in ("input_names", "output_names", "regressor"):
         if key not in meta:
@@ -154,7 +173,7 @@ def load_onnx_mapper(path: str | Path, backend: str = "auto") -> MapperFile:
     inputs = _names(meta["input_names"], path, "metadata 'input_names'")
     outputs = _names(meta["output_names"], path, "metadata 'output_names'")
     graph = model.graph
-    inits = {i.name: numpy_helper.to_array(i) for i in graph.initializer}
+    inits = initializers(model)
     real_inputs = [i for i in graph.input if i.name not in inits]
     if len(real_inputs) != 1 or len(graph.output) != 1:
         raise MapperFileError(f"{path}: expected 1 input and 1 output, found {len(real_inputs)} and {len(graph.output)}")

@@ -43,6 +43,7 @@ class BlendSolve:
     warm: np.ndarray       # (shapes, shapes): rhs @ warm is the unconstrained solution
     step: np.ndarray       # (shapes, shapes): I - H / L
     momentum: np.ndarray   # (steps,) FISTA's (t_k - 1) / t_k+1
+    pull: float = 0.0      # lam / L, the sparsity pull inside rhs_bias (mapper calibration needs it apart)
 
     @classmethod
     def fit(cls, x: np.ndarray, w: np.ndarray, floor: float = NOISE_FLOOR, sparsity: float = SPARSITY,
@@ -76,7 +77,7 @@ class BlendSolve:
                    # leaves the Hessian singular; the steps then settle what the warm start cannot
                    (lipschitz * np.linalg.pinv(hessian, hermitian=True)).astype(np.float32),
                    (np.eye(len(hessian)) - hessian / lipschitz).astype(np.float32),
-                   np.asarray(momentum, np.float32))
+                   np.asarray(momentum, np.float32), sparsity / lipschitz)
 
     def solve(self, x: np.ndarray) -> np.ndarray:
         """Weights in [0, 1] for rows of stage-1 coefficients (float32, as the ONNX graph)."""

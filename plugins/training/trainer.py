@@ -405,6 +405,8 @@ def train_rig(rig, options: TrainOptions) -> dict:
                 "test_mae": held_out["mae"], "producer": "facegraph rig train"}
     if result is not None:
         metadata.update(hidden=options.hidden, activation=options.activation, clamp=options.clamp)
+    if fitted.solve is not None:   # performer calibration (mappers/adapt.py) reads the pull apart from the bias
+        metadata["solve_pull"] = repr(float(fitted.solve.pull))
     out = save_mapper(result.model if result is not None else None, options.out, info.names, rig.names, metadata,
                       fitted.solve)
     export_s = time.monotonic() - t0

@@ -1,0 +1,200 @@
+"""sink.calibration: runs the calibration routine (routine.py) on a mapper's input and saves the fit.
+
+Wired to the same Expression a mapper.mlp reads (`facegraph calibrate GRAPH --name NAME` inserts
+it; docs/calibration.md). It prompts (stdout, and `status()` for a page), collects the holds,
+fits the performer (adapt.py, well under a second) and saves `<name>.mapper.json` beside the
+regressor's `<name>.json` in the calibration store, then stops the graph. With `neutral_port`
+(the regressor's capture trigger) the neutral hold also captures the regressor's neutral under
+the same name. Cancelling (Ctrl-C, or the graph ending before the last pose) saves nothing and
+puts the regressor's previous `<name>.json` back, so the old calibration is kept whole.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from pathlib import Path
+
+from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
+from facegraph.engine.face_values import Expression
+from facegraph.engine.ports import EXPRESSION
+from facegraph.plugins.filters import calibration_store as store
+
+from . import adapt, calibration
+from .base import FACE_FIELD, column_index, pick_face
+from .files import MapperFileError
+from .poses import Pose, poses_for
+from .routine import Routine
+
+log = logging.getLogger("facegraph")
+
+
+class NeutralBackup:
+    """The regressor's saved neutral before a routine captures a new one, to put back on cancel."""
+
+    def __init__(self, folder: Path, name: str):
+        self.path = store.calibration_path(folder, name)
+        self.old = self.path.read_bytes() if self.path.is_file() else None
+
+    def restore(self) -> None:
+        try:
+            if self.old is None:
+                self.path.unlink(missing_ok=True)
+            else:
+                self.path.write_bytes(self.old)
+        except OSError as exc:
+            log.error("calibration: could not put back %s: %s", self.path, exc.strerror or exc)
+
+
+def rig_shapes(model_path: str, rig_path: str, names: tuple[str, ...]):
+    """The rig's shapes (with their ARKit names) for choosing poses: the given rig, the rig.yaml beside the
+    mapper, else the mapper's own names read as ARKit names."""
+    from facegraph.plugins.face.blendshapes import NAMES as ARKIT
+    from facegraph.plugins.rigs.rig import Shape, load_rig
+
+    path = Path(rig_path) if rig_path else Path(model_path).parent / "rig.yaml"
+    if path.is_file():
+        rig = load_rig(path)
+        if tuple(rig.names) != names:
+            raise ConfigError("rig", f"{path}: its shapes are not the mapper's outputs ({len(rig.names)} against "
+                                     f"{len(names)}); give the mapper's own rig")
+        return rig.shapes
+    if rig_path:
+        raise ConfigError("rig", f"no such file {rig_path!r}")
+    return [Shape(n, arkit=(n,) if n in ARKIT else ()) for n in names]
+
+
+def choose(poses: list[Pose], wanted: list[str]) -> list[Pose]:
+    if not wanted:
+        return poses
+    by_name = {p.name: p for p in poses}
+    unknown = [w for w in wanted if w not in by_name]
+    if unknown:
+        raise ConfigError("poses", f"no pose {unknown[0]!r} for this rig; choose from {', '.join(by_name)}")
+    return [by_name[w] for w in wanted]
+
+
+class CalibrationSink(Sink):
+    """Prompts a neutral and up to 15 poses, fits the mapper to the performer and saves it by `name`."""
+
+    type_name = "sink.calibration"
+    inputs = {"expression": Input(EXPRESSION, "the stage-1 coefficients the mapper reads")}
+    config_schema = Schema(
+        name=Field(str, doc="calibration name to save under (the regressor's neutral and the mapper's fit)",
+                   check=store.check_name),
+        model=Field(str, doc="the mapper file (mapper.mlp `model`) to calibrate", file="read"),
+        rig=Field(str, "", "rig.yaml of the mapper's shapes (default: the one beside the mapper)", file="read"),
+        dir=Field(str, "", "calibrations folder; default: calibrations/ under the user's data dir"),
+        poses=Field(list, [], "pose names to prompt (default: every pose the rig has, at most 15)", items=str),
+        countdown=Field(float, 2.0, "seconds between a prompt and its hold", min=0.0, max=30.0),
+        hold=Field(float, 2.0, "seconds of frames per hold", min=0.2, max=30.0),
+        retries=Field(int, 1, "times a failed hold is asked again before it is skipped", min=0, max=5),
+        neutral_host=Field(str, "127.0.0.1", "the regressor's capture trigger host"),
+        neutral_port=Field(int, 0, "the regressor's capture trigger port (0: do not capture its neutral)",
+                           min=0, max=65535),
+        neutral_address=Field(str, "/facegraph/neutral", "the regressor's capture trigger address"),
+        face=FACE_FIELD,
+        say=Field(bool, True, "print the prompts on stdout"),
+        stop=Field(bool, True, "stop the graph when the routine ends"),
+    )
+
+    @classmethod
+    def _model(cls, config):
+        try:
+            model, digest = calibration.read_model(config.model)
+            return model, digest, calibration.trained_solve(model, config.model)
+        except MapperFileError as exc:
+            raise ConfigError("model", str(exc)) from None
+
+    @classmethod
+    def check_config(cls, config) -> None:
+        model, digest, _ = cls._model(config)
+        shapes = calibration.identity(model, digest)["shapes"]
+        choose(poses_for(rig_shapes(config.model, config.rig, tuple(shapes))), config.poses)
+
+    @classmethod
+    def input_types(cls, config):
+        model, _, _ = cls._model(config)
+        regressor = {p.key: p.value for p in model.metadata_props}.get("regressor", "")
+        return {"expression": EXPRESSION.of(regressor) if regressor else EXPRESSION}
+
+    def open(self, ctx):
+        super().open(ctx)
+        c = self.config
+        model, digest, self.solve = self._model(c)
+        self.identity = calibration.identity(model, digest)
+        self.inputs_names = tuple(json.loads({p.key: p.value for p in model.metadata_props}["input_names"]))
+        shapes = tuple(self.identity["shapes"])
+        self.poses = choose(poses_for(rig_shapes(c.model, c.rig, shapes)), c.poses)
+        self.folder = store.calibrations_dir(c.dir)
+        self.backup = NeutralBackup(self.folder, c.name) if c.neutral_port else None
+        trigger = self._trigger if c.neutral_port else None
+        self.routine = Routine(self.poses, self.solve, c.countdown, c.hold, c.retries, trigger,
+                               self._say if c.say else (lambda text: None), len(shapes))
+        self.columns: dict = {}
+        self.outcome: tuple[str, str] | None = None
+        self._say(f"calibrating {c.model} to '{c.name}': a neutral, then {len(self.poses)} poses "
+                  f"({c.countdown:g} s to get ready, {c.hold:g} s to hold each)")
+
+    def _say(self, text: str) -> None:
+        if self.config.say:
+            print(text, flush=True)
+
+    def _trigger(self) -> None:
+        from facegraph.plugins.preview.controls import send_neutral
+
+        send_neutral(self.config.neutral_host, self.config.neutral_port, self.config.neutral_address)
+
+    def process(self, packets):
+        if self.routine.finished:
+            return None
+        packet = packets["expression"]
+        expression = packet.value
+        if not isinstance(expression, Expression):
+            raise ValueError(f"expected an Expression, found {type(expression).__name__}")
+        face = pick_face(expression, self.config.face)
+        values = meta = None
+        if face is not None:
+            if face.names not in self.columns:
+                self.columns[face.names] = column_index(self.inputs_names, face.names, f"node '{self.id}'")
+            index = self.columns[face.names]
+            values = face.values if index is None else face.values[index]
+            meta = face.meta
+        self.routine.feed(packet.t, values, meta)
+        if self.routine.finished:
+            self._finish()
+        return None
+
+    def _finish(self) -> None:
+        routine = self.routine
+        if routine.phase != "done":
+            self._give_up(routine.message)
+        else:
+            started = time.monotonic()
+            fitted = adapt.fit_performer(self.solve, routine.neutral, routine.readings)
+            seconds = time.monotonic() - started
+            try:
+                path = calibration.save(self.folder, self.config.name, self.config.model, self.identity, fitted, seconds)
+            except (OSError, store.CalibrationFileError) as exc:
+                self._give_up(f"not saved to {self.folder}: {getattr(exc, 'strerror', None) or exc}")
+                return
+            skipped = f"; skipped: {', '.join(n for n, _ in routine.skipped)}" if routine.skipped else ""
+            self.outcome = ("saved", str(path))
+            self._say(f"saved {path} ({len(routine.readings)} poses in {routine.elapsed:.0f} s, "
+                      f"fitted in {seconds:.2f} s{skipped})")
+        if self.config.stop:
+            self.ctx.request_stop()
+
+    def _give_up(self, message: str) -> None:
+        if self.backup is not None:
+            self.backup.restore()
+        self.outcome = ("failed", message)
+        self._say(f"calibration not saved: {message}")
+
+    def close(self):
+        if getattr(self, "routine", None) is not None and not self.routine.finished:
+            step = self.routine.step
+            self.routine.cancel()
+            self._give_up(f"the routine ended at step {self.routine.index + 1} of {len(self.routine.steps)} "
+                          f"({step.name}); the previous calibration is kept")
