@@ -75,6 +75,96 @@ def choose(poses: list[Pose], wanted: list[str]) -> list[Pose]:
     return [by_name[w] for w in wanted]
 
 
+class CalibrationSession:
+    """One run of the routine on a mapper file: feed it packets of the mapper's input, then read `outcome`.
+
+    Shared by sink.calibration (the CLI) and sink.preview (the page's button). `trigger` starts the
+    regressor's neutral capture (None: the routine's neutral calibrates the mapper only);
+    `outcome` is None while it runs, then ("saved", path) or ("failed", why).
+    """
+
+    def __init__(self, name: str, model: str, rig: str = "", folder: str = "", poses: list[str] = (),
+                 countdown: float = 2.0, hold: float = 2.0, retries: int = 1, face="largest",
+                 trigger=None, say=lambda text: None):
+        self.name, self.model_path, self.face, self.say = name, model, face, say
+        model_proto, digest, self.solve = load_mapper_model(model)
+        self.identity = calibration.identity(model_proto, digest)
+        meta = {p.key: p.value for p in model_proto.metadata_props}
+        self.input_names = tuple(json.loads(meta["input_names"]))
+        shapes = tuple(self.identity["shapes"])
+        self.poses = choose(poses_for(rig_shapes(model, rig, shapes)), list(poses))
+        self.folder = store.calibrations_dir(folder)
+        self.backup = NeutralBackup(self.folder, name) if trigger is not None else None
+        self.routine = Routine(self.poses, self.solve, countdown, hold, retries, trigger, say, len(shapes))
+        self.columns: dict = {}
+        self.outcome: tuple[str, str] | None = None
+        say(f"calibrating {model} to '{name}': a neutral, then {len(self.poses)} poses "
+            f"({countdown:g} s to get ready, {hold:g} s to hold each)")
+
+    def feed(self, packet) -> bool:
+        """One packet of Expression; True once the routine has ended (saved or not)."""
+        if self.outcome is not None:
+            return True
+        expression = packet.value
+        if not isinstance(expression, Expression):
+            raise ValueError(f"expected an Expression, found {type(expression).__name__}")
+        face = pick_face(expression, self.face)
+        values = meta = None
+        if face is not None:
+            if face.names not in self.columns:
+                self.columns[face.names] = column_index(self.input_names, face.names, "calibration")
+            index = self.columns[face.names]
+            values = face.values if index is None else face.values[index]
+            meta = face.meta
+        self.routine.feed(packet.t, values, meta)
+        if self.routine.finished:
+            self._finish()
+        return self.outcome is not None
+
+    def cancel(self, why: str = "cancelled") -> None:
+        """Stop now: nothing saved, the regressor's previous neutral put back."""
+        if self.outcome is None:
+            self.routine.cancel()
+            self._give_up(f"{why} at step {self.routine.index + 1} of {len(self.routine.steps)} "
+                          f"({self.routine.step.name}); the previous calibration is kept")
+
+    def status(self) -> dict:
+        out = self.routine.status()
+        out["outcome"] = list(self.outcome) if self.outcome else None
+        out["name"] = self.name if self.outcome else out["name"]
+        return out
+
+    def _finish(self) -> None:
+        routine = self.routine
+        if routine.phase != "done":
+            self._give_up(routine.message)
+            return
+        started = time.monotonic()
+        fitted = adapt.fit_performer(self.solve, routine.neutral, routine.readings)
+        seconds = time.monotonic() - started
+        try:
+            path = calibration.save(self.folder, self.name, self.model_path, self.identity, fitted, seconds)
+        except (OSError, store.CalibrationFileError) as exc:
+            self._give_up(f"not saved to {self.folder}: {getattr(exc, 'strerror', None) or exc}")
+            return
+        skipped = f"; skipped: {', '.join(n for n, _ in routine.skipped)}" if routine.skipped else ""
+        self.outcome = ("saved", str(path))
+        self.say(f"saved {path} ({len(routine.readings)} poses in {routine.elapsed:.0f} s, "
+                 f"fitted in {seconds:.2f} s{skipped})")
+
+    def _give_up(self, message: str) -> None:
+        if self.backup is not None:
+            self.backup.restore()
+        self.outcome = ("failed", message)
+        self.say(f"calibration not saved: {message}")
+
+
+def load_mapper_model(path: str):
+    """(ONNX model, SHA-256, TrainedSolve) of a mapper file; MapperFileError naming what is wrong."""
+    model, digest = calibration.read_model(path)
+    return model, digest, calibration.trained_solve(model, path)
+
+
 class CalibrationSink(Sink):
     """Prompts a neutral and up to 15 poses, fits the mapper to the performer and saves it by `name`."""
 
@@ -102,8 +192,7 @@ class CalibrationSink(Sink):
     @classmethod
     def _model(cls, config):
         try:
-            model, digest = calibration.read_model(config.model)
-            return model, digest, calibration.trained_solve(model, config.model)
+            return load_mapper_model(config.model)
         except MapperFileError as exc:
             raise ConfigError("model", str(exc)) from None
 
@@ -122,20 +211,16 @@ class CalibrationSink(Sink):
     def open(self, ctx):
         super().open(ctx)
         c = self.config
-        model, digest, self.solve = self._model(c)
-        self.identity = calibration.identity(model, digest)
-        self.inputs_names = tuple(json.loads({p.key: p.value for p in model.metadata_props}["input_names"]))
-        shapes = tuple(self.identity["shapes"])
-        self.poses = choose(poses_for(rig_shapes(c.model, c.rig, shapes)), c.poses)
-        self.folder = store.calibrations_dir(c.dir)
-        self.backup = NeutralBackup(self.folder, c.name) if c.neutral_port else None
         trigger = self._trigger if c.neutral_port else None
-        self.routine = Routine(self.poses, self.solve, c.countdown, c.hold, c.retries, trigger,
-                               self._say if c.say else (lambda text: None), len(shapes))
-        self.columns: dict = {}
-        self.outcome: tuple[str, str] | None = None
-        self._say(f"calibrating {c.model} to '{c.name}': a neutral, then {len(self.poses)} poses "
-                  f"({c.countdown:g} s to get ready, {c.hold:g} s to hold each)")
+        try:
+            self.session = CalibrationSession(c.name, c.model, c.rig, c.dir, c.poses, c.countdown, c.hold, c.retries,
+                                              c.face, trigger, self._say)
+        except MapperFileError as exc:
+            raise NodeError(f"config 'model': {exc}") from None
+
+    @property
+    def outcome(self):
+        return self.session.outcome
 
     def _say(self, text: str) -> None:
         if self.config.say:
@@ -147,54 +232,11 @@ class CalibrationSink(Sink):
         send_neutral(self.config.neutral_host, self.config.neutral_port, self.config.neutral_address)
 
     def process(self, packets):
-        if self.routine.finished:
-            return None
-        packet = packets["expression"]
-        expression = packet.value
-        if not isinstance(expression, Expression):
-            raise ValueError(f"expected an Expression, found {type(expression).__name__}")
-        face = pick_face(expression, self.config.face)
-        values = meta = None
-        if face is not None:
-            if face.names not in self.columns:
-                self.columns[face.names] = column_index(self.inputs_names, face.names, f"node '{self.id}'")
-            index = self.columns[face.names]
-            values = face.values if index is None else face.values[index]
-            meta = face.meta
-        self.routine.feed(packet.t, values, meta)
-        if self.routine.finished:
-            self._finish()
+        if self.session.feed(packets["expression"]) and self.config.stop:
+            self.ctx.request_stop()
         return None
 
-    def _finish(self) -> None:
-        routine = self.routine
-        if routine.phase != "done":
-            self._give_up(routine.message)
-        else:
-            started = time.monotonic()
-            fitted = adapt.fit_performer(self.solve, routine.neutral, routine.readings)
-            seconds = time.monotonic() - started
-            try:
-                path = calibration.save(self.folder, self.config.name, self.config.model, self.identity, fitted, seconds)
-            except (OSError, store.CalibrationFileError) as exc:
-                self._give_up(f"not saved to {self.folder}: {getattr(exc, 'strerror', None) or exc}")
-                return
-            skipped = f"; skipped: {', '.join(n for n, _ in routine.skipped)}" if routine.skipped else ""
-            self.outcome = ("saved", str(path))
-            self._say(f"saved {path} ({len(routine.readings)} poses in {routine.elapsed:.0f} s, "
-                      f"fitted in {seconds:.2f} s{skipped})")
-        if self.config.stop:
-            self.ctx.request_stop()
-
-    def _give_up(self, message: str) -> None:
-        if self.backup is not None:
-            self.backup.restore()
-        self.outcome = ("failed", message)
-        self._say(f"calibration not saved: {message}")
-
     def close(self):
-        if getattr(self, "routine", None) is not None and not self.routine.finished:
-            step = self.routine.step
-            self.routine.cancel()
-            self._give_up(f"the routine ended at step {self.routine.index + 1} of {len(self.routine.steps)} "
-                          f"({step.name}); the previous calibration is kept")
+        session = getattr(self, "session", None)
+        if session is not None and session.routine.started is not None:   # it ran: say how it ended
+            session.cancel("the graph ended")

@@ -52,6 +52,7 @@ class Routine:
         self.skipped: list[tuple[str, str]] = []
         self.message = ""
         self.elapsed = 0.0
+        self.now: float | None = None   # the last frame's t: what "seconds left" counts from
 
     # --- driving -----------------------------------------------------------------------
     @property
@@ -68,7 +69,7 @@ class Routine:
         if self.started is None:
             self.first = t
             self._begin(t)
-        self.elapsed = t - self.first
+        self.elapsed, self.now = t - self.first, t
         if self.phase == "countdown":
             if t - self.started >= self.countdown:
                 self.phase, self.started, self.frames, self.seen = "hold", t, [], 0
@@ -148,9 +149,9 @@ class Routine:
         self._begin(t)
 
     # --- what to show ------------------------------------------------------------------
-    def status(self, now: float | None = None) -> dict:
+    def status(self) -> dict:
         """Step, prompt, phase and seconds left, progress, the last message, and the rig making the pose."""
-        step = self.step
+        step, now = self.step, self.now
         left = None
         if not self.finished and self.started is not None and now is not None:
             length = self.countdown if self.phase == "countdown" else self.hold

@@ -29,6 +29,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--rig", help="rig.yaml shown in 3D (default: the one next to the mapper's file)")
     parser.add_argument("--mapper", dest="mappers", action="append", default=[], metavar="FILE",
                         help="a mapper file the page offers (repeatable)")
+    parser.add_argument("--calibration", default="", metavar="NAME",
+                        help="your calibration name: the regressor's neutral, the page's calibration routine, and "
+                             "the mapper calibrated to you when saved (facegraph calibrate)")
     parser.add_argument("--stats", action="store_true", help="print a stats table at exit (stderr)")
 
 
@@ -48,7 +51,11 @@ def run(args: argparse.Namespace) -> int:
     if args.mode is not None:
         spec.mode = args.mode
     graph = build_graph(spec)   # the user's graph alone first: its own mistakes are named as usual
-    options = PreviewOptions(args.host, args.port, args.remote, args.rig, args.mappers)
+    from facegraph.plugins.filters.calibration_store import check_name
+
+    if args.calibration and check_name(args.calibration):
+        raise FacegraphError(f"--calibration: {check_name(args.calibration)}")
+    options = PreviewOptions(args.host, args.port, args.remote, args.rig, args.mappers, args.calibration)
     try:
         insert_preview(spec, graph, options)
     except ValueError as exc:

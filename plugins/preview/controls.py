@@ -6,6 +6,7 @@
   (mappers/control.py), whose reply (`loaded` or `error` with the one-line reason) is
   passed back to the page word for word.
 Only the mapper files listed in the config can be chosen; the page never sends a path.
+- calibration: `/facegraph/mapper/<node>/calibrate NAME` once the page's routine has saved NAME.
 """
 
 from __future__ import annotations
@@ -34,9 +35,19 @@ def send_neutral(host: str, port: int, address: str) -> str:
 
 def load_mapper(host: str, port: int, node: str, path: str, timeout: float) -> tuple[bool, str]:
     """Ask the mapper node to load `path`: (ok, its reply text or why there was none)."""
+    ok, text = _ask_mapper(host, port, node, "load", path, timeout)
+    return ok, f"now mapping with {text}" if ok else text
+
+
+def calibrate_mapper(host: str, port: int, node: str, name: str, timeout: float) -> tuple[bool, str]:
+    """Ask mapper.mlp to apply performer `name`'s saved calibration: (ok, its reply text)."""
+    return _ask_mapper(host, port, node, "calibrate", name, timeout)
+
+
+def _ask_mapper(host: str, port: int, node: str, verb: str, argument: str, timeout: float) -> tuple[bool, str]:
     with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.settimeout(timeout)
-        sock.sendto(_message(mapper_address(node, "load"), path), (host, port))
+        sock.sendto(_message(mapper_address(node, verb), argument), (host, port))
         try:
             data, _ = sock.recvfrom(65536)
         except TimeoutError:
@@ -48,6 +59,4 @@ def load_mapper(host: str, port: int, node: str, path: str, timeout: float) -> t
     except Exception:   # python-osc raises ParseError and friends for a bad datagram
         return False, f"mapper '{node}' sent an unreadable reply"
     text = str(reply.params[0]) if reply.params else ""
-    if reply.address == mapper_address(node, "loaded"):
-        return True, f"now mapping with {text}"
-    return False, text
+    return reply.address == mapper_address(node, "loaded"), text

@@ -4,8 +4,9 @@ The frame comes from the first source that makes one, landmarks and expression f
 node making each, the weights from the last Weights output that feeds a sink (else the last
 one). A mapper.mlp/linear node gets a control port (a free one, if it had none) and the page a
 menu of its file, the mapper files of sibling rig folders and any `--mapper` given; a
-filter.calibrate, or a regressor.geometry with a `calibration` name, gets a trigger port for
-the neutral button. The rig is `--rig`, else the rig.yaml next to the mapper's file; each mapper
+filter.calibrate, or a regressor.geometry/appearance with a `calibration` name (or `--calibration
+NAME`), gets a trigger port for the neutral button; with that name and a mapper.mlp the page also
+runs the calibration routine (mappers/routine.py), and a saved calibration of that mapper is loaded. The rig is `--rig`, else the rig.yaml next to the mapper's file; each mapper
 in the menu with a rig.yaml beside it shows that rig when it is loaded.
 """
 
@@ -24,7 +25,9 @@ log = logging.getLogger("facegraph")
 
 PREVIEW_ID = "preview"
 MAPPER_TYPES = {"mapper.mlp": "model", "mapper.linear": "path"}
-TRIGGERS = {"filter.calibrate": "/facegraph/calibrate", "regressor.geometry": "/facegraph/neutral"}
+TRIGGERS = {"filter.calibrate": "/facegraph/calibrate", "regressor.geometry": "/facegraph/neutral",
+            "regressor.appearance": "/facegraph/neutral"}
+NEUTRAL_TYPES = ("regressor.geometry", "regressor.appearance")   # a capture trigger the routine's neutral uses
 PORT_TYPES = {"frame": "Frame", "landmarks": "Landmarks", "expression": "Expression", "weights": "Weights"}
 
 
@@ -35,6 +38,7 @@ class PreviewOptions:
     remote: bool = False
     rig: str | None = None
     mappers: list[str] = field(default_factory=list)
+    calibration: str = ""    # --calibration NAME: the regressor's neutral and the page's routine use this name
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:
@@ -76,6 +80,22 @@ def _sibling_mappers(path: Path) -> list[str]:
     return sorted(str(p) for p in path.parent.parent.glob(f"*/{path.name}") if p != path)
 
 
+def _fits(name: str, model: str, folder: str) -> bool:
+    """Whether performer `name` has a saved calibration of this mapper file (said in the log either way)."""
+    from facegraph.plugins.filters.calibration_store import CalibrationFileError, calibrations_dir
+    from facegraph.plugins.mappers import calibration
+    from facegraph.plugins.mappers.files import MapperFileError
+
+    try:
+        proto, digest = calibration.read_model(model)
+        calibration.load(calibrations_dir(folder), name, calibration.identity(proto, digest), model)
+    except (CalibrationFileError, MapperFileError) as exc:
+        log.info("preview: mapping uncalibrated (%s)", exc)
+        return False
+    log.info("preview: mapping with calibration '%s'", name)
+    return True
+
+
 def insert_preview(spec: GraphSpec, graph: Graph, options: PreviewOptions) -> NodeSpec:
     """Add the preview node (and control ports) to `spec`, built from the validated `graph`."""
     if spec.node(PREVIEW_ID) is not None:
@@ -102,18 +122,31 @@ def insert_preview(spec: GraphSpec, graph: Graph, options: PreviewOptions) -> No
         beside = [Path(m).parent / "rig.yaml" for m in config["mappers"]]
         if any(p.is_file() for p in beside):
             config["mapper_rigs"] = [str(p) if p.is_file() else "" for p in beside]
+    mapper = next((n for n in spec.nodes if n.type == "mapper.mlp"), None)
+    regressor = spec.node(mapper.inputs["expression"].node) if mapper and "expression" in mapper.inputs else None
+    if options.calibration and regressor is not None and regressor.type in NEUTRAL_TYPES:
+        regressor.config["calibration"] = options.calibration
     for node in spec.nodes:
         address = TRIGGERS.get(node.type)
         if address is None:
             continue
-        if node.type == "regressor.geometry" and not node.config.get("calibration"):
-            log.info("preview: --set %s.calibration=NAME for a capture-neutral button", node.id)
+        if node.type in NEUTRAL_TYPES and not node.config.get("calibration"):
+            log.info("preview: --calibration NAME (or --set %s.calibration=NAME) for a capture-neutral button "
+                     "and the calibration routine", node.id)
             continue
         if node.config.get("osc_port") is None:
             node.config["osc_port"] = free_udp_port()
         config.update(neutral_port=node.config["osc_port"], neutral_host=node.config.get("osc_host", "127.0.0.1"),
-                      neutral_address=node.config.get("osc_address", address))
+                      neutral_address=node.config.get("osc_address", address),
+                      calibration_neutral=node is regressor)
         break
+    name = options.calibration or (regressor.config.get("calibration", "") if regressor is not None else "")
+    if mapper is not None and name:
+        config.update(calibration_name=name, calibration_model=str(mapper.config.get("model", "")),
+                      calibration_dir=str(regressor.config.get("dir", "")) if regressor is not None else "")
+        mapper.config.setdefault("dir", config["calibration_dir"])   # where the routine saves, it loads from
+        if not mapper.config.get("calibration") and _fits(name, config["calibration_model"], mapper.config["dir"]):
+            mapper.config["calibration"] = name
     if rig:
         config["rig"] = rig
     wires = _wires(graph)

@@ -21,6 +21,7 @@ import numpy as np
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
 from facegraph.engine.ports import EXPRESSION, FRAME, LANDMARKS, WEIGHTS
+from facegraph.plugins.filters import calibration_store as store
 from facegraph.plugins.net.latest_slot import LatestSlot
 from facegraph.plugins.rigs.rig import RigError, load_rig
 
@@ -87,6 +88,15 @@ class PreviewSink(Sink):
         mapper_rigs=Field(list, [], "the rig file of each of `mappers`, in the same order ('' = none): loading "
                                     "that mapper shows its rig in 3D", items=str),
         mapper_timeout=Field(float, 10.0, "seconds to wait for the mapper's answer", min=0.1),
+        calibration_name=Field(str, "", "the page's calibration routine saves under this name ('' = no routine)",
+                               check=lambda v: store.check_name(v) if v else None),
+        calibration_model=Field(str, "", "the mapper file the routine calibrates (mapper.mlp `model`)", file="read"),
+        calibration_dir=Field(str, "", "calibrations folder; default: calibrations/ under the user's data dir"),
+        calibration_neutral=Field(bool, False, "neutral_port is the regressor's capture: the routine's neutral "
+                                               "also captures it"),
+        calibration_countdown=Field(float, 2.0, "the routine's seconds to get ready for each pose", min=0.0),
+        calibration_hold=Field(float, 2.0, "the routine's seconds to hold each pose", min=0.2),
+        calibration_poses=Field(list, [], "the routine's poses by name (default: all the rig has)", items=str),
     )
 
     @classmethod
@@ -108,6 +118,8 @@ class PreviewSink(Sink):
                 load_rig(config.rig)
             except RigError as exc:
                 raise ConfigError("rig", str(exc)) from None
+        if config.calibration_name and not config.calibration_model:
+            raise ConfigError("calibration_model", "the calibration routine needs the mapper file it calibrates")
         if len(config.mapper_rigs) > len(config.mappers):
             raise ConfigError("mapper_rigs", f"{len(config.mapper_rigs)} rig files for {len(config.mappers)} mappers")
         for path in config.mapper_rigs:
@@ -130,6 +142,7 @@ class PreviewSink(Sink):
         self._mapper_rigs = self._load_mapper_rigs(rig)
         self._slot = LatestSlot()   # newer packets replace one the publisher has not taken, silently
         self._loading = threading.Lock()
+        self._session = None   # the calibration routine in progress (or last run), fed on the graph thread
         self.arrivals = 0
         self.fps = 0.0
         try:
@@ -148,6 +161,12 @@ class PreviewSink(Sink):
 
     # --- graph thread -------------------------------------------------------------------------
     def process(self, packets):
+        session = self._session
+        if session is not None and session.outcome is None and "expression" in packets:
+            if session.feed(packets["expression"]) and session.outcome[0] == "saved":
+                # the mapper applies it (its control port answers in up to mapper_timeout: not on this thread)
+                threading.Thread(target=self._apply_calibration, name=f"fg-preview-{self.id}-calibrate",
+                                 daemon=True).start()
         with self._slot.lock:
             self._slot.put(packets)
             self.arrivals += 1
@@ -191,6 +210,8 @@ class PreviewSink(Sink):
             state.update(names=list(face.names), values=_finite(face.values.tolist()), face=True, pose=_pose(face.pose))
         if state["pose"] is None and expression is not None and expression.value.faces:
             state["pose"] = _pose(expression.value.faces[0].pose)
+        session = self._session
+        state["calibration"] = session.status() if session is not None else None
         return state
 
     def _frame(self, packets: dict) -> list:
@@ -241,6 +262,7 @@ class PreviewSink(Sink):
         cfg = self.config
         rig = self._shown.describe() if self._shown is not None else None
         return {"type": "hello", "node": self.id, "rig": rig, "neutral": cfg.neutral_port is not None,
+                "calibration": cfg.calibration_name,
                 "mappers": list(cfg.mappers), "mapper_node": cfg.mapper_node,
                 "inputs": sorted(self.ctx.connected)}
 
@@ -275,7 +297,55 @@ class PreviewSink(Sink):
                 message = json.dumps({"type": "rig", "rig": out["rig"]})
                 self.server.broadcast(lambda: [message])
             return out
+        if kind == "calibrate":
+            return self._calibrate(command.get("action"))
         raise ValueError(f"unknown command {kind!r}")
+
+    def _calibrate(self, action) -> dict:
+        """Start or cancel the calibration routine (plugins/mappers/routine.py) on the expression input."""
+        from facegraph.plugins.mappers.calibration_sink import CalibrationSession
+        from facegraph.plugins.mappers.files import MapperFileError
+
+        cfg = self.config
+        if action not in ("start", "cancel"):
+            raise ValueError(f"calibrate action {action!r}")
+        if not cfg.calibration_name or "expression" not in self.ctx.connected:
+            return {"type": "reply", "command": "calibrate", "ok": False,
+                    "text": "no calibration routine here (facegraph preview GRAPH --calibration NAME)"}
+        session = self._session
+        if action == "cancel":
+            if session is None or session.outcome is not None:
+                return {"type": "reply", "command": "calibrate", "ok": False, "text": "no routine is running"}
+            session.cancel()
+            return {"type": "reply", "command": "calibrate", "ok": True, "text": session.outcome[1]}
+        if session is not None and session.outcome is None:
+            return {"type": "reply", "command": "calibrate", "ok": False, "text": "the routine is already running"}
+        trigger = None
+        if cfg.calibration_neutral and cfg.neutral_port is not None:
+            def trigger():
+                controls.send_neutral(cfg.neutral_host, cfg.neutral_port, cfg.neutral_address)
+        try:
+            self._session = CalibrationSession(cfg.calibration_name, cfg.calibration_model, folder=cfg.calibration_dir,
+                                               poses=cfg.calibration_poses, countdown=cfg.calibration_countdown,
+                                               hold=cfg.calibration_hold,
+                                               trigger=trigger, say=lambda text: log.info("sink '%s': %s", self.id,
+                                                                                          text.strip()))
+        except (MapperFileError, ConfigError) as exc:
+            return {"type": "reply", "command": "calibrate", "ok": False, "text": str(exc)}
+        return {"type": "reply", "command": "calibrate", "ok": True,
+                "text": f"calibration '{cfg.calibration_name}' started: follow the prompts"}
+
+    def _apply_calibration(self) -> None:
+        """Have the running mapper load the calibration just saved; the page hears how it went."""
+        cfg = self.config
+        if not cfg.mapper_port:
+            text, ok = f"saved: run with --set {cfg.mapper_node or 'MAPPER'}.calibration={cfg.calibration_name}", True
+        else:
+            ok, text = controls.calibrate_mapper(cfg.mapper_host, cfg.mapper_port, cfg.mapper_node,
+                                                 cfg.calibration_name, cfg.mapper_timeout)
+        log.log(logging.INFO if ok else logging.WARNING, "sink '%s': calibration: %s", self.id, text)
+        message = json.dumps({"type": "reply", "command": "calibrate", "ok": ok, "text": text})
+        self.server.broadcast(lambda: [message])
 
     def close(self):
         thread = getattr(self, "_thread", None)

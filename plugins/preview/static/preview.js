@@ -1,7 +1,9 @@
 // The facegraph preview page: one WebSocket to the server that served it (same origin).
 // Server -> page: JSON {type: hello|state|frame|stats|reply}; a frame header with jpeg: true is
-// followed by one binary message, the JPEG. Page -> server: {type: "neutral"} and
-// {type: "mapper", index: N} (an index into the offered list: the page never sends a path).
+// followed by one binary message, the JPEG. Page -> server: {type: "neutral"},
+// {type: "mapper", index: N} (an index into the offered list: the page never sends a path) and
+// {type: "calibrate", action: "start" | "cancel"} (the calibration routine; its progress comes in
+// each state's `calibration`).
 import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 
@@ -125,7 +127,33 @@ function showState(state) {
   $("pose").textContent = p ? `${p.yaw.toFixed(1)}° / ${p.pitch.toFixed(1)}° / ${p.roll.toFixed(1)}°` : "–";
   view.last = state;
   view.states += 1;
-  if (rig.meshes.length) applyWeights(state);
+  const routine = state.calibration;
+  if (routine) showRoutine(routine);
+  const posing = routine && (routine.phase === "countdown" || routine.phase === "hold")
+    && routine.pose.length === state.names.length;
+  // during the routine the rig makes the prompted pose; otherwise it follows the face
+  if (rig.meshes.length) applyWeights(posing ? { names: state.names, values: routine.pose, pose: null } : state);
+}
+
+// --- calibration routine --------------------------------------------------------------------
+function showRoutine(routine) {
+  const panel = $("routine");
+  panel.hidden = false;
+  panel.dataset.phase = routine.phase;
+  panel.dataset.step = String(routine.step);
+  $("routine-step").textContent = `${Math.min(routine.step, routine.steps)} / ${routine.steps}`;
+  const running = routine.phase === "countdown" || routine.phase === "hold";
+  $("routine-prompt").textContent = running ? routine.prompt : "";
+  const left = routine.left === null ? "" : ` ${routine.left.toFixed(1)} s`;
+  $("routine-phase").textContent = routine.phase === "countdown" ? `get ready…${left}`
+    : routine.phase === "hold" ? `hold it…${left}` : routine.phase;
+  $("routine-progress").value = (routine.step - 1 + (routine.phase === "done" ? 1 : 0)) / routine.steps;
+  let message = routine.message;
+  if (routine.outcome) message = routine.outcome[0] === "saved" ? `saved ${routine.outcome[1]}` : routine.outcome[1];
+  $("routine-message").textContent = message;
+  $("routine-cancel").hidden = !running;
+  $("calibrate").disabled = running;
+  view.routine = routine;
 }
 
 // --- frame ----------------------------------------------------------------------------------
@@ -168,6 +196,7 @@ function hello(message) {
   if (message.rig) setupRig(message.rig);
   else $("rig-name").textContent = "(no rig configured)";
   $("neutral").hidden = !message.neutral;
+  $("calibrate").hidden = !message.calibration;
   if (message.mappers.length) {
     $("mapper-controls").hidden = false;
     const select = $("mapper");
@@ -203,6 +232,8 @@ function connect() {
     else if (message.type === "rig") setupRig(message.rig);
   };
   $("neutral").onclick = () => socket.send(JSON.stringify({ type: "neutral" }));
+  $("calibrate").onclick = () => socket.send(JSON.stringify({ type: "calibrate", action: "start" }));
+  $("routine-cancel").onclick = () => socket.send(JSON.stringify({ type: "calibrate", action: "cancel" }));
   $("load").onclick = () => {
     $("reply").textContent = "loading…";
     $("reply").dataset.ok = "";

@@ -7,12 +7,18 @@ which turns that skip into a failure.
 from __future__ import annotations
 
 import json
+import os
+import threading
+import time
 from pathlib import Path
+from typing import ClassVar
 
 import cv2
 import numpy as np
 import pytest
 
+from facegraph.engine import Field, Output, Schema, Source
+from facegraph.engine.ports import FRAME
 from tests.plugins.preview_support import Running, Steered, browser_or_skip, wait_for
 from tests.support import free_port
 
@@ -239,3 +245,125 @@ def test_a_sine_graphs_bars_equal_its_packets(page):
         until(page, "v.states >= 2")
         assert bars(page) == {name: f"{round(float(v), 4):.4f}" for name, v in zip(names, sent)}
         assert page.text_content("#fps") != "–"
+
+
+class PreviewGraph:
+    """`facegraph preview GRAPH --calibration NAME` in a thread: the graph with the preview inserted as the command
+    inserts it, a short routine (two poses, brief holds) on the page."""
+
+    def __init__(self, graph: dict, name: str):
+        from facegraph.engine.graph import build_graph
+        from facegraph.engine.runtime import Runtime
+        from facegraph.engine.spec import spec_from_dict
+        from facegraph.plugins.preview.insert import PreviewOptions, insert_preview
+
+        spec = spec_from_dict(graph)
+        preview = insert_preview(spec, build_graph(spec, extra_types=[Performer]), PreviewOptions(calibration=name))
+        preview.config.update(calibration_poses=["jaw open", "smile"], calibration_countdown=0.8,
+                              calibration_hold=1.0, jpeg_fps=2)
+        self.runtime = Runtime(build_graph(spec, extra_types=[Performer]))
+        self.thread = threading.Thread(target=self.runtime.run, daemon=True)
+        self.thread.start()
+        node = self.runtime.graph.nodes[preview.id]
+        wait_for(lambda: hasattr(node, "url") or not self.thread.is_alive(), "the preview never opened", 60)
+        self.url = node.url
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.runtime.request_stop()
+        self.thread.join(10)
+
+
+class Performer(Source):
+    """A person in front of the camera: the facs50 rig's renderer drawing a varied face (rigs/people.py)
+    making `Performer.pose` (rig weights; None: no face in the frame), `fps` frames a second, live."""
+
+    type_name = "testing.performer"
+    outputs = {"frame": Output(FRAME)}
+    config_schema = Schema(fps=Field(float, 12.0))
+    pose: ClassVar[list | None] = None
+
+    def produce(self):
+        from facegraph.plugins.rigs.people import PERFORMER_STREAM, varied_person
+        from facegraph.plugins.rigs.render import Renderer
+        from facegraph.plugins.rigs.rig import load_rig
+
+        renderer = Renderer.for_rig(load_rig(REPO / "graphs/rigs/facs50/rig.yaml"), 256)
+        person = varied_person(renderer.geometry, 0, 1.0, PERFORMER_STREAM)
+        shapes = len(renderer.geometry.deltas)
+        blank = np.full((256, 256, 3), 80, np.uint8)
+        n, start = 0, time.monotonic()
+        while self.ctx.sleep_until(start + n / self.config.fps):
+            pose = Performer.pose
+            if pose is None:
+                frame = blank
+            else:
+                weights = np.asarray(pose if len(pose) else np.zeros(shapes), np.float32)
+                frame = renderer.render_vertices(person.deformed(renderer.geometry, weights), colors=person.colors)
+            yield self.packet(frame, n, time.monotonic(), captured=True)
+            n += 1
+
+
+def test_the_calibration_routine_prompts_repeats_a_faceless_pose_and_calibrates_the_mapper(page, tmp_path):
+    """The page's routine, end to end: a performer (the test, reading the page's prompts) holds a neutral,
+    shows no face for the smile's first hold (it is asked again), then each pose; the saved calibration
+    is applied to the running mapper, whose output for the same frames changes."""
+    from facegraph.plugins.mappers.files import load_onnx_mapper
+
+    model = str(REPO / "graphs/rigs/facs50/mapper.onnx")
+    graph = {"version": 1, "mode": "live", "nodes": [
+        {"id": "cam", "type": "testing.performer"},
+        {"id": "mesh", "type": "landmarks.facemesh", "inputs": {"frame": "cam.frame"},
+         "config": {"max_faces": 1, "mirror": True}},
+        {"id": "expr", "type": "regressor.appearance", "inputs": {"frame": "cam.frame", "landmarks": "mesh.landmarks"},
+         "config": {"pose": False, "frames": 5, "dir": str(tmp_path)}},
+        {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "expr.expression"}, "config": {"model": model}}]}
+    Performer.pose = []
+    with PreviewGraph(graph, "me") as run:
+        page.goto(run.url)
+        until(page, "v.hello !== null && v.states > 0", timeout=60_000)
+        assert page.is_visible("#calibrate")
+        page.click("#calibrate")
+        page.wait_for_selector("#reply[data-ok='true']")
+        seen, repeated, before = set(), False, None
+        shot = os.environ.get("FACEGRAPH_ROUTINE_SCREENSHOT")   # docs/calibration.md's picture, when asked
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            routine = page.evaluate("() => window.facegraphPreview.routine || null")
+            if routine is None:
+                continue
+            if routine["phase"] in ("done", "failed", "cancelled"):
+                break
+            seen.add((routine["name"], routine["phase"]))
+            repeated |= "once more" in routine["message"]
+            if routine["name"] == "neutral":
+                Performer.pose = []
+            elif routine["name"] == "smile" and routine["attempt"] == 0:
+                Performer.pose = None          # out of the picture: the hold sees no face
+            else:
+                Performer.pose = routine["pose"]
+            if routine["name"] == "smile" and routine["attempt"] == 1 and routine["phase"] == "hold":
+                before = bars(page)            # the uncalibrated mapper on the smile the performer keeps holding
+            if shot and routine["phase"] == "hold" and routine["name"] == "jaw open":
+                page.screenshot(path=shot)
+                shot = None
+            time.sleep(0.05)
+        assert routine["phase"] == "done", routine
+        assert {("neutral", "countdown"), ("jaw open", "hold"), ("smile", "hold")} <= seen
+        assert repeated, "the faceless smile was not asked again"
+        assert page.text_content("#routine-prompt") == ""
+        assert "saved" in page.text_content("#routine-message")
+        page.wait_for_selector("#reply[data-ok='true']:has-text('calibrated')")
+        saved = json.loads((tmp_path / "me.mapper.json").read_text())
+        assert [p["pose"] for p in saved["poses"]] == ["neutral", "jaw open", "smile"]
+        until(page, "v.last && v.last.calibration && v.last.calibration.outcome")
+        time.sleep(0.5)
+        after = bars(page)
+        assert before is not None and before.keys() == after.keys()
+        assert any(abs(float(before[k]) - float(after[k])) > 0.005 for k in before), (before, after)
+        node = run.runtime.graph.nodes["rig"]
+        assert node.config.calibration == "me"
+        x = np.random.default_rng(0).normal(0, 1, len(node.mapping.input_names)).astype(np.float32)
+        assert not np.allclose(node.mapping.run(x), load_onnx_mapper(model).run(x), atol=1e-4)
