@@ -13,6 +13,7 @@ nav:
   - Filters: filters.md
   - I/O: io.md
   - Live preview: preview.md
+  - Calibrate to your face: calibration.md
   - Rigs and mappers: rigs-and-mappers.md
   - Sample rigs: rigs.md
   - Renderer: renderer.md
