@@ -80,3 +80,11 @@ def names_json(path: Path) -> dict:
 
     return {p.key: json.loads(p.value) if p.key.endswith("_names") else p.value
             for p in onnx.load(str(path)).metadata_props}
+
+
+def poses(mapper_path, names=("jaw open", "smile", "eyes closed")):
+    """The routine's poses for the test mapper (its shapes read as ARKit names), by name."""
+    from facegraph.plugins.mappers.calibration_sink import choose, rig_shapes
+    from facegraph.plugins.mappers.poses import poses_for
+
+    return choose(poses_for(rig_shapes(mapper_path, "", SHAPES)), list(names))

@@ -11,16 +11,14 @@ import pytest
 from facegraph.engine.errors import ConfigError
 from facegraph.engine.testing import run_node
 from facegraph.plugins.mappers import adapt, calibration
-from facegraph.plugins.mappers.calibration_sink import choose, rig_shapes
 from facegraph.plugins.mappers.files import MapperFileError, load_onnx_mapper, mapper_from_model
 from facegraph.plugins.mappers.mlp import MlpMapper
-from facegraph.plugins.mappers.poses import poses_for
 from facegraph.plugins.training.trainer import error_report
 from tests.plugins.mapper_helpers import expression
-from tests.plugins.mappers.calibration_helpers import (INPUTS, REGRESSOR, SHAPES, holds, person, sparse_weights,
-                                                      trained_face, write_mapper)
+from tests.plugins.mappers.calibration_helpers import (INPUTS, REGRESSOR, SHAPES, holds, person, poses,
+                                                      sparse_weights, trained_face, write_mapper)
 
-PROMPTED = ["jaw open", "smile", "eyes closed"]
+PROMPTED = ["jaw open", "smile", "eyes closed"]   # calibration_helpers.poses' default
 
 
 @pytest.fixture
@@ -28,10 +26,6 @@ def mapper(tmp_path):
     path = tmp_path / "mapper.onnx"
     write_mapper(path, trained_face())
     return str(path)
-
-
-def poses(mapper_path, names=PROMPTED):
-    return choose(poses_for(rig_shapes(mapper_path, "", SHAPES)), names)
 
 
 def calibrated(mapper_path: str, adaptation: adapt.Adaptation):

@@ -10,8 +10,7 @@ from facegraph.plugins.mappers import calibration
 from facegraph.plugins.mappers.calibration_sink import CalibrationSession
 from facegraph.plugins.mappers.routine import Routine
 from tests.plugins.mapper_helpers import expression
-from tests.plugins.mappers.calibration_helpers import INPUTS, REGRESSOR, SHAPES, trained_face, write_mapper
-from tests.plugins.mappers.test_calibration_fit import poses
+from tests.plugins.mappers.calibration_helpers import INPUTS, REGRESSOR, SHAPES, poses, trained_face, write_mapper
 
 FPS = 10
 
