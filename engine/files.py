@@ -53,3 +53,15 @@ def read_limited(path: str | Path, max_bytes: int, what: str = "file") -> bytes:
 def read_text_limited(path: str | Path, max_bytes: int, what: str = "file") -> str:
     """`read_limited` decoded as UTF-8 (UnicodeDecodeError for other bytes)."""
     return read_limited(path, max_bytes, what).decode("utf-8")
+
+
+def inside(folder: str | Path, relative: str | Path) -> Path | None:
+    """`folder / relative` resolved (symlinks followed), or None when that lands outside `folder`.
+
+    For the files a downloaded file names (a rig's geometry, a glTF's buffers, an ONNX's external
+    data): an absolute path, `..` or a symlink out of the folder would read (and a preview serve) any
+    file the user can read.
+    """
+    base = Path(folder).resolve()
+    target = (base / relative).resolve()
+    return target if target == base or base in target.parents else None

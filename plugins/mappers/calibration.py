@@ -24,7 +24,7 @@ from facegraph.engine.files import MB, read_limited, read_text_limited
 from facegraph.plugins.filters.calibration_store import CalibrationFileError, calibrations_dir, check_name
 
 from .adapt import Adaptation, TrainedSolve, calibrated_constants
-from .files import MAX_MAPPER_BYTES, MapperFile, MapperFileError, initializers, mapper_from_model
+from .files import MAX_MAPPER_BYTES, MapperFile, MapperFileError, embed_external_data, initializers, mapper_from_model
 
 FORMAT = "facegraph.mapper-calibration"
 VERSION = 1
@@ -54,6 +54,7 @@ def read_model(path: str):
         model = onnx.load_from_string(raw)
     except Exception as exc:  # onnx's DecodeError and friends
         raise MapperFileError(f"{path}: not a readable ONNX model ({type(exc).__name__})") from None
+    embed_external_data(model, path)
     return model, hashlib.sha256(raw).hexdigest()
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from facegraph.engine.errors import FacegraphError
-from facegraph.engine.files import MB, read_limited, read_text_limited
+from facegraph.engine.files import MB, inside, read_limited, read_text_limited
 
 NUMPY_OPS = {"Gemm", "MatMul", "Add", "Relu", "LeakyRelu", "Clip", "Sigmoid"}
 
@@ -150,6 +150,47 @@ def load_onnx_mapper(path: str | Path, backend: str = "auto") -> MapperFile:
     return mapper_from_model(model, path, backend)
 
 
+def embed_external_data(model, path: str) -> None:
+    """Read the model's external-data tensors from its own folder (bounded) into the model, or refuse.
+
+    ONNX lets a tensor's bytes live in another file; left alone, numpy_helper and onnxruntime read
+    that file relative to the working directory, so a downloaded mapper could send ./secret.bin's
+    bytes out as weights. Only a file inside the mapper's folder is read, and at most the file limit.
+    """
+    tensors = list(model.graph.initializer)
+    tensors += [a.t for node in model.graph.node for a in node.attribute if a.HasField("t")]
+    folder = Path(path).parent
+    for tensor in tensors:
+        if tensor.data_location != tensor.EXTERNAL:
+            continue
+        info = {e.key: e.value for e in tensor.external_data}
+        location = info.get("location", "")
+        target = inside(folder, location) if location else None
+        if target is None:
+            raise MapperFileError(f"{path}: tensor '{tensor.name}': external data {location!r} is outside the "
+                                  "mapper's folder; a mapper reads external data only from its own folder")
+        try:
+            data = read_limited(target, MAX_MAPPER_BYTES, "mapper's external data")
+            offset, length = int(info.get("offset", 0)), int(info.get("length", len(data)))
+        except (OSError, ValueError) as exc:
+            raise MapperFileError(f"{path}: tensor '{tensor.name}': external data {location!r}: "
+                                  f"{getattr(exc, 'strerror', None) or exc}") from None
+        from onnx.helper import tensor_dtype_to_np_dtype
+
+        try:
+            wanted = int(np.prod(tensor.dims, dtype=np.int64)) * tensor_dtype_to_np_dtype(tensor.data_type).itemsize
+        except (KeyError, TypeError, ValueError):
+            wanted = -1
+        if "length" not in info:
+            length = min(length - offset, wanted) if wanted >= 0 else length - offset
+        if offset < 0 or length != wanted or offset + length > len(data):
+            raise MapperFileError(f"{path}: tensor '{tensor.name}': external data {location!r} has "
+                                  f"{len(data)} bytes, not {offset} + {wanted} for its shape {list(tensor.dims)}")
+        tensor.raw_data = data[offset:offset + length]
+        tensor.data_location = tensor.DEFAULT
+        del tensor.external_data[:]
+
+
 def initializers(model) -> dict[str, np.ndarray]:
     """The ONNX graph's constants by name."""
     from onnx import numpy_helper
@@ -161,6 +202,7 @@ def mapper_from_model(model, path: str, backend: str = "auto", replace: dict | N
     """A loaded ONNX mapper's checks and runner; `replace` swaps initializers by name first (a calibration)."""
     from onnx import numpy_helper
 
+    embed_external_data(model, path)
     if replace:
         for init in model.graph.initializer:
             if init.name in replace:

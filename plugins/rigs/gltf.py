@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from facegraph.engine.files import MB, read_limited
+from facegraph.engine.files import MB, inside, read_limited
 
 from .rig import RigError, degenerate_triangles
 
@@ -117,7 +117,7 @@ class _Reader:
                 except (IndexError, ValueError):
                     self.fail(f"buffers[{index}]: malformed data: URI")
             else:
-                if Path(uri).is_absolute() or ".." in Path(uri).parts:
+                if inside(self.path.parent, uri) is None:   # absolute, `..` or a symlink out of the folder
                     self.fail(f"buffers[{index}]: uri {uri!r} points outside the rig folder")
                 try:
                     data = read_limited(self.path.parent / uri, MAX_GEOMETRY_BYTES, "glTF buffer")

@@ -30,7 +30,7 @@ import yaml
 
 from facegraph.engine.config import short_repr
 from facegraph.engine.errors import FacegraphError, did_you_mean
-from facegraph.engine.files import MB, read_text_limited
+from facegraph.engine.files import MB, inside, read_text_limited
 from facegraph.engine.yaml_text import load_yaml
 from facegraph.plugins.net.maya_port import valid_attr, valid_node
 
@@ -313,6 +313,12 @@ def _rules(raw: Any, names: list[str], fail) -> tuple[float, list[ExclusionRule]
     return float(threshold), rules
 
 
+def _confine(base: Path, relative, where: str, fail) -> None:
+    """Every file a rig names stays inside its folder (resolved: no absolute path, `..` or symlink out)."""
+    if not isinstance(relative, str) or inside(base, relative) is None:
+        fail(where, f"{short_repr(relative)} points outside the rig folder")
+
+
 def _geometry_ref(raw: Any, names: list[str], base: Path, fail) -> GeometryRef:
     if not isinstance(raw, Mapping):
         fail("geometry", f"expected a map, found {short_repr(raw)}")
@@ -327,6 +333,7 @@ def _geometry_ref(raw: Any, names: list[str], base: Path, fail) -> GeometryRef:
         mesh = raw.get("mesh")
         if mesh is not None and (isinstance(mesh, bool) or not isinstance(mesh, (int, str))):
             fail("geometry.mesh", f"expected a mesh index or name, found {short_repr(mesh)}")
+        _confine(base, raw["path"], "geometry.path", fail)
         ref = GeometryRef("gltf", path=base / raw["path"], mesh=mesh)
     elif fmt == "obj":
         allowed = ("format", "neutral", "shapes")
@@ -342,11 +349,11 @@ def _geometry_ref(raw: Any, names: list[str], base: Path, fail) -> GeometryRef:
                 fail("geometry.shapes", f"no file for blendshape '{missing[0]}'")
         else:
             fail("geometry.shapes", f"expected a template like 'shapes/{{name}}.obj' or a map, found {short_repr(shapes)}")
+        _confine(base, raw["neutral"], "geometry.neutral", fail)
         ref = GeometryRef("obj", neutral=base / raw["neutral"], shapes=shapes)
         for name in names:   # shape files stay inside the rig's folder, as glTF buffers do
-            relative = Path(shapes[name] if isinstance(shapes, Mapping) else shapes.format(name=name))
-            if relative.is_absolute() or ".." in relative.parts:
-                fail(f"geometry.shapes.{name}", f"{str(relative)!r} points outside the rig folder")
+            _confine(base, shapes[name] if isinstance(shapes, Mapping) else shapes.format(name=name),
+                     f"geometry.shapes.{name}", fail)
     else:
         fail("geometry.format", f"expected gltf or obj, found {short_repr(fmt)}")
     for key in raw:

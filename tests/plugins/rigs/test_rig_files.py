@@ -198,3 +198,36 @@ def test_obj_shape_files_stay_inside_the_rig_folder(tmp_path, shapes):
                                        f"shapes: {shapes}}}\n")
     with pytest.raises(RigError, match="'geometry.shapes.jaw': .* points outside the rig folder"):
         load_rig(tmp_path / "rig.yaml")
+
+
+@pytest.mark.parametrize("geometry, where", [
+    ("{format: gltf, path: ../outside/quad.gltf}", "geometry.path"),
+    ("{format: gltf, path: OUTSIDE/quad.gltf}", "geometry.path"),
+    ("{format: obj, neutral: ../outside/n.obj, shapes: '{name}.obj'}", "geometry.neutral"),
+    ("{format: gltf, path: link/quad.gltf}", "geometry.path"),            # a symlink out of the folder
+])
+def test_a_rigs_geometry_stays_inside_its_folder(tmp_path, geometry, where):
+    """A downloaded rig naming ../../home/.ssh/id_rsa must not get it read (and served by the preview)."""
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    write_gltf_rig(outside)                         # a readable glTF: only the confinement can refuse it
+    folder = tmp_path / "rig"
+    folder.mkdir()
+    (folder / "link").symlink_to(outside, target_is_directory=True)
+    (folder / "rig.yaml").write_text(rig_yaml(geometry.replace("OUTSIDE", str(outside))))
+    with pytest.raises(RigError, match=f"'{where}': .* points outside the rig folder"):
+        load_rig(folder / "rig.yaml")
+
+
+def test_a_gltf_buffer_symlinked_out_of_the_folder_is_refused(tmp_path):
+    (tmp_path / "rig").mkdir()
+    path = write_gltf_rig(tmp_path / "rig")
+    gltf = json.loads((path.parent / "quad.gltf").read_text())
+    buffer = gltf["buffers"][0]["uri"]
+    (tmp_path / "secret").mkdir()
+    (path.parent / buffer).rename(tmp_path / "secret" / buffer)
+    (path.parent / "data").symlink_to(tmp_path / "secret", target_is_directory=True)
+    gltf["buffers"][0]["uri"] = f"data/{buffer}"
+    (path.parent / "quad.gltf").write_text(json.dumps(gltf))
+    with pytest.raises(RigError, match="uri 'data/.*' points outside the rig folder"):
+        load_rig(path).geometry()
