@@ -11,11 +11,14 @@ from __future__ import annotations
 import logging
 import threading
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 
 from facegraph.engine import Field, Schema
 from facegraph.engine.errors import ConfigError, NodeError
+from facegraph.engine.files import inside
+from facegraph.plugins.preview.guard import is_loopback
 from facegraph.engine.ports import EXPRESSION
 
 from .base import Mapper, column_index
@@ -27,6 +30,8 @@ log = logging.getLogger("facegraph")
 CONTROL_SCHEMA = Schema(   # the live-swap fields every file mapper ends with: `Schema(...) | CONTROL_SCHEMA`
     control_port=Field(int, 0, "local OSC port for live mapper swaps (0 = off)", min=0, max=65535),
     control_host=Field(str, "127.0.0.1", "address the control port binds (keep it local)"),
+    control_allow=Field(list, [], "folders (or files) the control port may load from, besides the mapper "
+                                  "file's own folder", items=str),
 )
 
 
@@ -63,6 +68,13 @@ class FileMapper(Mapper):
             raise NodeError(f"config '{exc.field or self.path_key}': {exc}") from None
         self._lock = threading.Lock()  # one swap at a time; process() never waits on it
         self.control = None
+        # whoever reaches the port may ask for any path: only these folders' files are ever loaded
+        self.allowed = [Path(getattr(self.config, self.path_key)).parent, *map(Path, self.config.control_allow)]
+        if self.config.control_port and not is_loopback(self.config.control_host):
+            log.warning("node '%s': control_host %s: the mapper's control port listens beyond this machine; anyone "
+                        "who reaches port %d can swap the mapper (to files in %s only)", self.id,
+                        self.config.control_host, self.config.control_port,
+                        ", ".join(str(p) for p in self.allowed))
         if self.config.control_port:
             self.control = ControlServer(self.id, self.config.control_host, self.config.control_port,
                                          self.swap, on_error=lambda exc: ctx.count_error(exc),
@@ -74,6 +86,9 @@ class FileMapper(Mapper):
 
     def swap(self, path: str) -> str:
         """Load `path` and make it the running mapping; raises (old mapping kept) when it does not fit."""
+        if not any(inside(folder, Path(path).resolve()) is not None for folder in getattr(self, "allowed", [])):
+            raise MapperFileError(f"{path}: outside the folders this mapper may load from "
+                                  f"({', '.join(str(p) for p in self.allowed)}; control_allow adds one)")
         with self._lock:
             mapping = self.load_file(self.config, path)
             old = self._state[0]

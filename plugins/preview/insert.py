@@ -117,6 +117,9 @@ def insert_preview(spec: GraphSpec, graph: Graph, options: PreviewOptions) -> No
             rig = str(current.parent / "rig.yaml")
     if "mapper_port" in config:
         config["mappers"] = list(dict.fromkeys(mappers))
+        node = spec.node(config["mapper_node"])   # the menu's files are the ones its control port may load
+        node.config["control_allow"] = list(dict.fromkeys([*node.config.get("control_allow", []),
+                                                           *(str(Path(m).parent) for m in config["mappers"])]))
         # each mapper's own rig, where its folder has one (graphs/rigs/NAME/{mapper.onnx, rig.yaml}):
         # loading it from the page then shows that rig in 3D
         beside = [Path(m).parent / "rig.yaml" for m in config["mappers"]]

@@ -110,3 +110,40 @@ def test_control_port_in_use_is_a_start_error(models):
         ]}, extra_types=TESTING_TYPES)
         with pytest.raises(FacegraphError, match=f"node 'rig' .*cannot listen on 127.0.0.1:{port}"):
             graph.run()
+
+
+def test_the_control_port_loads_only_from_the_mappers_folder_and_the_allowed_ones(models, tmp_path, caplog):
+    """Whoever reaches the port picks the path: a file elsewhere is refused, however well it would fit."""
+    elsewhere = tmp_path.parent / f"{tmp_path.name}-elsewhere"   # beside the mappers' folder, not in it
+    elsewhere.mkdir()
+    random_mlp(elsewhere / "c.onnx", seed=4)
+    (models["a"].parent / "up").symlink_to(elsewhere, target_is_directory=True)
+    port = free_udp_port()
+    x = np.zeros(len(COEFFS), np.float32)
+    graph = build_graph({"version": 1, "mode": "live", "nodes": [
+        source("src", [expression(x)] * 200, "Expression", 100),
+        {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "src.out"},
+         "config": {"model": str(models["a"]), "control_port": port, "control_host": "0.0.0.0"}},
+        {"id": "out", "type": "testing.collect", "inputs": {"in": "rig.weights"}},
+    ]}, extra_types=TESTING_TYPES)
+    runner = threading.Thread(target=graph.run)
+    runner.start()
+    wait_for(lambda: len(graph.nodes["out"].received) >= 2)
+    for path in (elsewhere / "c.onnx", models["a"].parent / "up" / "c.onnx", "/etc/hostname"):
+        reply = send(port, "/facegraph/mapper/rig/load", str(path))
+        assert reply.address == "/facegraph/mapper/rig/error"
+        assert "outside the folders this mapper may load from" in reply.params[0], reply.params
+    assert send(port, "/facegraph/mapper/rig/load", str(models["b"])).address == "/facegraph/mapper/rig/loaded"
+    runner.join(timeout=20)
+    assert any("listens beyond this machine" in r.getMessage() for r in caplog.records)
+
+    graph = build_graph({"version": 1, "mode": "live", "nodes": [
+        source("src", [expression(x)] * 200, "Expression", 100),
+        {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "src.out"},
+         "config": {"model": str(models["a"]), "control_port": port, "control_allow": [str(elsewhere)]}},
+    ]}, extra_types=TESTING_TYPES)
+    runner = threading.Thread(target=graph.run)
+    runner.start()
+    time.sleep(0.2)
+    assert send(port, "/facegraph/mapper/rig/load", str(elsewhere / "c.onnx")).address == "/facegraph/mapper/rig/loaded"
+    runner.join(timeout=20)
