@@ -65,3 +65,20 @@ def inside(folder: str | Path, relative: str | Path) -> Path | None:
     base = Path(folder).resolve()
     target = (base / relative).resolve()
     return target if target == base or base in target.parents else None
+
+
+def unzip_limited(data: bytes, max_bytes: int, what: str = "archive") -> "zipfile.ZipFile":
+    """A ZipFile over `data` whose members inflate to at most `max_bytes` in all (FileLimitError otherwise).
+
+    A zip's size says nothing of what it inflates to (3 MB -> 3 GB): the members' declared sizes are
+    checked first, and each read is capped at its declared size, so a lying header cannot get past.
+    """
+    import io
+    import zipfile
+
+    archive = zipfile.ZipFile(io.BytesIO(data))
+    total = sum(info.file_size for info in archive.infolist())
+    if total > max_bytes:
+        archive.close()
+        raise FileLimitError(f"inflates to {total:,} bytes, over the {max_bytes:,}-byte limit for a {what}")
+    return archive

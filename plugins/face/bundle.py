@@ -16,6 +16,7 @@ from pathlib import Path
 
 from facegraph.engine import models
 from facegraph.engine.errors import NodeError
+from facegraph.engine.files import unzip_limited
 from facegraph.engine.inference import Model, ModelLoadError, load_model, openvino_available
 
 DETECTOR = "face_detector.tflite"
@@ -40,12 +41,17 @@ def task_path(model: str) -> Path:
     return path
 
 
-def _flatten(data: bytes, out: dict[str, bytes]) -> None:
-    with zipfile.ZipFile(io.BytesIO(data)) as archive:
+MAX_BUNDLE_BYTES = 256 * 1024 * 1024   # inflated: the face bundle is 3.6 MB; a 3 MB zip can inflate to 3 GB
+
+
+def _flatten(data: bytes, out: dict[str, bytes], depth: int = 0) -> None:
+    if depth > 2:
+        raise zipfile.BadZipFile("bundles nested more than two deep")
+    with unzip_limited(data, MAX_BUNDLE_BYTES, "model bundle") as archive:
         for name in archive.namelist():
-            content = archive.read(name)
+            content = archive.read(name)   # zipfile checks each member against its declared size (CRC too)
             if name.endswith(".task"):
-                _flatten(content, out)
+                _flatten(content, out, depth + 1)
             else:
                 out[name.rsplit("/", 1)[-1]] = content
 

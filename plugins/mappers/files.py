@@ -19,6 +19,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,9 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from facegraph.engine.errors import FacegraphError
-from facegraph.engine.files import MB, inside, read_limited, read_text_limited
+from facegraph.engine.files import MB, inside, read_limited, read_text_limited, unzip_limited
 
 NUMPY_OPS = {"Gemm", "MatMul", "Add", "Relu", "LeakyRelu", "Clip", "Sigmoid"}
+CONTROL_FLOW = {"Loop", "If", "Scan", "SequenceMap"}
 
 
 MAX_MAPPER_BYTES = 256 * MB   # a mapper is kilobytes to a few MB; a device or FIFO path never ends
@@ -58,6 +60,8 @@ class MapperFile:
 def _names(raw, path: str, key: str) -> tuple[str, ...]:
     try:
         names = json.loads(raw) if isinstance(raw, str) else raw
+    except RecursionError:
+        raise MapperFileError(f"{path}: {key}: nested too deep to be a list of names") from None
     except json.JSONDecodeError:
         raise MapperFileError(f"{path}: {key}: expected a JSON list of names, found {raw[:60]!r}") from None
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
@@ -226,6 +230,11 @@ def mapper_from_model(model, path: str, backend: str = "auto", replace: dict | N
     if len(out_dims) != 2 or out_dims[1] != len(outputs):
         raise MapperFileError(f"{path}: output shape {out_dims} does not match {len(outputs)} output_names "
                               f"(expected [N, {len(outputs)}])")
+    loops = sorted({n.op_type for n in graph.node if n.op_type in CONTROL_FLOW or
+                    any(a.HasField("g") or len(a.graphs) for a in n.attribute)})
+    if loops:   # a Loop of 10^12 iterations hung validation, and a control port's thread for good
+        raise MapperFileError(f"{path}: op {loops[0]}: a mapper may not hold control flow or subgraphs "
+                              "(a stage-2 mapper is a fixed chain of layers)")
     program = _numpy_program(graph, inits) if backend in ("auto", "numpy") else None
     if backend == "numpy" and program is None:
         raise MapperFileError(f"{path}: backend numpy supports only a chain of {', '.join(sorted(NUMPY_OPS))}")
@@ -248,7 +257,11 @@ def mapper_from_model(model, path: str, backend: str = "auto", replace: dict | N
         def run(x: np.ndarray) -> np.ndarray:
             return session.run([out_name], {in_name: x[None, :]})[0][0]
         chosen = "onnxruntime"
-    probe = run(np.zeros(len(inputs), np.float32))
+    try:
+        probe = run(np.zeros(len(inputs), np.float32))
+    except Exception as exc:   # onnxruntime's Fail/RuntimeException (a Reshape that cannot be), numpy's shape errors
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:300]
+        raise MapperFileError(f"{path}: the model fails on a zero input: {first}") from None
     if probe.shape != (len(outputs),):
         raise MapperFileError(f"{path}: the model produces {probe.shape}, expected ({len(outputs)},)")
     mirror = {"true": True, "false": False}.get(meta.get("mirror", ""))
@@ -260,7 +273,9 @@ def load_linear(path: str | Path, clamp: bool = True) -> MapperFile:
     path = str(path)
     try:
         if path.endswith(".npz"):
-            with np.load(io.BytesIO(read_limited(path, MAX_MAPPER_BYTES, "mapper file")), allow_pickle=False) as data:
+            raw_bytes = read_limited(path, MAX_MAPPER_BYTES, "mapper file")
+            unzip_limited(raw_bytes, MAX_MAPPER_BYTES, "mapper file").close()   # what it inflates to, first
+            with np.load(io.BytesIO(raw_bytes), allow_pickle=False) as data:
                 raw = {k: data[k] for k in data.files}
             raw = {k: (v.tolist() if k in ("inputs", "outputs") else v) for k, v in raw.items()}
             if "regressor" in raw:
@@ -269,7 +284,9 @@ def load_linear(path: str | Path, clamp: bool = True) -> MapperFile:
             raw = json.loads(read_text_limited(path, MAX_MAPPER_BYTES, "mapper file"))
     except FileNotFoundError:
         raise MapperFileError(f"{path}: no such file") from None
-    except (OSError, ValueError) as exc:
+    except RecursionError:
+        raise MapperFileError(f"{path}: not a readable linear mapper file (JSON nested too deep)") from None
+    except (OSError, ValueError, zipfile.BadZipFile) as exc:
         raise MapperFileError(f"{path}: not a readable linear mapper file ({exc})") from None
     if not isinstance(raw, dict):
         raise MapperFileError(f"{path}: expected an object with inputs, outputs, matrix, bias")
