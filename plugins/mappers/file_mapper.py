@@ -68,8 +68,6 @@ class FileMapper(Mapper):
             raise NodeError(f"config '{exc.field or self.path_key}': {exc}") from None
         self._lock = threading.Lock()  # one swap at a time; process() never waits on it
         self.control = None
-        # whoever reaches the port may ask for any path: only these folders' files are ever loaded
-        self.allowed = [Path(getattr(self.config, self.path_key)).parent, *map(Path, self.config.control_allow)]
         if self.config.control_port and not is_loopback(self.config.control_host):
             log.warning("node '%s': control_host %s: the mapper's control port listens beyond this machine; anyone "
                         "who reaches port %d can swap the mapper (to files in %s only)", self.id,
@@ -80,13 +78,18 @@ class FileMapper(Mapper):
                                          self.swap, on_error=lambda exc: ctx.count_error(exc),
                                          calibrator=getattr(self, "calibrate", None))
 
+    @property
+    def allowed(self) -> list[Path]:
+        """The folders a swap may load from: whoever reaches the control port picks the path."""
+        return [Path(getattr(self.config, self.path_key)).parent, *map(Path, self.config.control_allow)]
+
     def _set(self, mapping: MapperFile) -> None:
         # One tuple, assigned at once: process() sees the old or the new mapping, never a mix.
         self._state = (mapping, mapping.output_names, {})
 
     def swap(self, path: str) -> str:
         """Load `path` and make it the running mapping; raises (old mapping kept) when it does not fit."""
-        if not any(inside(folder, Path(path).resolve()) is not None for folder in getattr(self, "allowed", [])):
+        if not any(inside(folder, Path(path).resolve()) is not None for folder in self.allowed):
             raise MapperFileError(f"{path}: outside the folders this mapper may load from "
                                   f"({', '.join(str(p) for p in self.allowed)}; control_allow adds one)")
         with self._lock:

@@ -79,6 +79,10 @@ def test_a_rig_whose_obj_shape_is_dev_zero_is_refused(tmp_path):
     os.symlink("/dev/zero", tmp_path / "jaw.obj")
     (tmp_path / "rig.yaml").write_text("name: r\nblendshapes: [jaw]\n"
                                        "geometry: {format: obj, neutral: n.obj, shapes: '{name}.obj'}\n")
+    with pytest.raises(FacegraphError, match="'jaw.obj' points outside the rig folder"):   # a symlink out
+        load_rig(tmp_path / "rig.yaml")
+    os.unlink(tmp_path / "jaw.obj")
+    os.mkfifo(tmp_path / "jaw.obj")                  # inside the folder, but never ends
     rig = load_rig(tmp_path / "rig.yaml")
     with pytest.raises(FacegraphError, match="jaw.obj.*not a regular file"):
         rig.geometry()

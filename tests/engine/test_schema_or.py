@@ -13,7 +13,8 @@ def test_or_keeps_the_order_and_the_right_side_replaces_a_field_where_it_stood()
 
 
 def test_file_mappers_share_the_face_and_control_fields():
-    assert list(LinearMapper.config_schema.fields) == ["path", "face", "clamp", "control_port", "control_host"]
+    assert list(LinearMapper.config_schema.fields) == ["path", "face", "clamp", "control_port", "control_host",
+                                                      "control_allow"]
     assert list(MlpMapper.config_schema.fields) == ["model", "face", "backend", "calibration", "dir", "control_port",
-                                                   "control_host"]
+                                                   "control_host", "control_allow"]
     assert LinearMapper.config_schema.fields["face"] is MlpMapper.config_schema.fields["face"]

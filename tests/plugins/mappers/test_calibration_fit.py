@@ -123,7 +123,7 @@ def test_mapper_mlp_loads_the_saved_calibration_and_its_weights_change(mapper, t
 
 def _config(**values):
     base = {"model": "", "backend": "auto", "calibration": "", "dir": "", "face": "largest", "control_port": 0,
-            "control_host": "127.0.0.1"}
+            "control_host": "127.0.0.1", "control_allow": []}
     return SimpleNamespace(**{**base, **values})
 
 
