@@ -65,6 +65,11 @@ def scalar(text: str) -> Any:
     if text.strip() == "-":
         return "-"
     try:
-        return load_yaml(text)
+        value = load_yaml(text)
     except (yaml.YAMLError, ValueError):
         return text  # not valid YAML: take it as a plain string
+    if "#" in text and str(value).count("#") < text.count("#"):
+        # YAML read ` #...` as a comment (`src.path=take #2.mp4` would open `take`): a value is never
+        # cut short, so it is taken as typed
+        return text
+    return value

@@ -25,6 +25,7 @@ Payloads by type:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -252,6 +253,8 @@ def decode_message(data: bytes, expect: str = "Any") -> dict:
     seq, t = message.get("seq"), message.get("t")
     if not isinstance(seq, int) or not isinstance(t, (int, float)) or not isinstance(message.get("type"), str):
         raise WireError("packet without int seq, float t and str type")
+    if isinstance(t, float) and not math.isfinite(t):   # a NaN time reached CSV files as `nan` time stamps
+        raise WireError(f"packet with a non-finite time t={t!r}")
     if expect != "Any" and message["type"] != expect:
         raise WireError(f"message of type {message['type']} on a {expect} source")
     try:

@@ -199,7 +199,8 @@ class PreviewSink(Sink):
     def _state(self, packets: dict, now: float) -> dict:
         ref = next(iter(packets.values()))
         state = {"type": "state", "seq": ref.seq, "fps": round(self.fps, 1),
-                 "latency_ms": round((now - ref.t) * 1000, 1) if ref.captured else None,
+                 # a NaN or infinite time would make the page's JSON.parse reject the whole message
+                 "latency_ms": round((now - ref.t) * 1000, 1) if ref.captured and math.isfinite(ref.t) else None,
                  "names": [], "values": [], "face": False, "pose": None}
         weights, expression = packets.get("weights"), packets.get("expression")
         if weights is not None:

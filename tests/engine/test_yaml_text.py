@@ -81,3 +81,12 @@ def test_a_billion_laughs_config_value_is_described_in_bounded_memory():
     finally:
         tracemalloc.stop()
     assert peak < 50 * 1024 * 1024
+
+
+def test_a_set_value_with_a_hash_is_taken_as_typed_never_cut_at_a_comment():
+    from facegraph.engine.yaml_text import scalar
+
+    assert scalar("take #2.mp4") == "take #2.mp4"            # YAML alone would read 'take'
+    assert scalar("  # all comment") == "  # all comment"
+    assert scalar('"quoted #1"') == "quoted #1"              # quoted: YAML keeps it, so does --set
+    assert scalar("a#b") == "a#b" and scalar("12") == 12 and scalar("[1, 2]") == [1, 2]

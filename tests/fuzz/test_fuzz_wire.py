@@ -74,3 +74,15 @@ def test_arrays_and_structures_for_the_other_types(kind, arr, other):
         data = msgpack.packb({"v": 1, "kind": "packet", "seq": 1, "t": 0.0, "source": "s", "type": kind,
                               "payload": payload}, use_bin_type=True)
         decodes_or_refuses(data, kind)
+
+
+def test_a_packet_whose_time_is_nan_or_infinite_is_refused():
+    import math
+
+    import pytest
+
+    for bad in (math.nan, math.inf, -math.inf):
+        raw = msgpack.unpackb(encode_packet(Weights.from_dict({"jawOpen": 0.5}), 1, 0.0, "src"), raw=False)
+        raw["t"] = bad
+        with pytest.raises(WireError, match="non-finite time"):
+            decode_message(msgpack.packb(raw), "Weights")

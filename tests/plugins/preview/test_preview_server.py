@@ -300,3 +300,20 @@ def test_facegraph_preview_serves_the_page_of_a_graph_until_ctrl_c(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+def test_a_packet_with_a_nan_time_gives_the_page_valid_json():
+    """A NaN latency made the page's JSON.parse reject whole state messages (40 of 65 lost)."""
+    import json
+    import math
+
+    from facegraph.engine.packet import Packet
+    from facegraph.engine.values import Weights
+    from facegraph.plugins.preview.sink_preview import PreviewSink
+
+    node = object.__new__(PreviewSink)
+    node.fps, node._session = 0.0, None
+    for t in (math.nan, math.inf):
+        state = node._state({"weights": Packet(Weights.from_dict({"jawOpen": 0.5}), 1, t, "src", True)}, 10.0)
+        assert state["latency_ms"] is None
+        json.dumps(state, allow_nan=False)
