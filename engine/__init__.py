@@ -8,11 +8,14 @@ The Python API in one place::
     print(result.stats.to_json())
 """
 
+from . import log_text
 from .errors import ConfigError, GraphError, NodeError
 from .node import Input, Node, Output, Sink, Source
 from .packet import Packet
 from .config import Field, Schema
 from .graph import Graph, build_graph, load_graph
+
+log_text.install()   # peer text in log lines is escaped, whoever configures the handlers
 
 __all__ = [
     "ConfigError", "Field", "Graph", "GraphError", "Input", "Node", "NodeError", "Output",
