@@ -12,6 +12,7 @@ Messages from the page are JSON objects `{"type": ...}` handed to `on_command`; 
 from __future__ import annotations
 
 import base64
+import errno
 import hashlib
 import json
 import logging
@@ -46,6 +47,39 @@ STATS_INTERVAL = 1.0   # seconds between a viewer's own stats messages (its drop
 _IMPORTMAP = re.compile(r'<script type="importmap">(.*?)</script>', re.S)
 
 
+MAX_CONNECTIONS = 32     # a page load takes ~6 (each file, then the WebSocket); 400 idle ones made 800 threads
+OPEN_TIMEOUT = 5.0       # seconds a connection may take to send its request (idle ones are closed)
+_OUT_OF_RESOURCES = {errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.ENOMEM}
+
+
+class _Listener(socket.socket):
+    """The listening socket, made to keep serving: websockets' accept loop ends for good on the first
+    failed accept(), so running out of descriptors (a flood under `ulimit -n`) stopped the page for the
+    rest of the run. Here that waits for descriptors to come back; a connection over `limit()` open
+    ones is closed at once, so a flood of idle connections costs no thread each."""
+
+    limit = staticmethod(lambda: False)
+
+    def accept(self):
+        while True:
+            try:
+                connection, address = super().accept()
+            except OSError as exc:
+                if exc.errno in _OUT_OF_RESOURCES and self.fileno() != -1:
+                    time.sleep(0.1)
+                    continue
+                raise
+            if self.limit():
+                connection.close()
+                continue
+            return connection, address
+
+
+def _listen(host: str, port: int) -> _Listener:
+    base = socket.create_server((host, port), family=socket.AF_INET6 if ":" in host else socket.AF_INET)
+    return _Listener(base.family, base.type, base.proto, fileno=base.detach())
+
+
 def _static_files() -> dict[str, bytes]:
     """{url path: bytes} of every file under static/ (the page, its script, three.js and licence)."""
     return {"/static/" + p.relative_to(STATIC).as_posix(): p.read_bytes()
@@ -77,9 +111,11 @@ class PreviewServer:
         self.connections = 0
         self.open_connections: dict = {}   # connection -> its Viewer
         self._dropped_closed = 0
-        self.server = serve(self._handle, host, port, process_request=self._process_request,
+        listener = _listen(host, port)
+        self.server = serve(self._handle, sock=listener, process_request=self._process_request,
                             compression=None, max_size=MAX_FRAME, close_timeout=1.0, logger=_ws_log,
-                            server_header=None)
+                            server_header=None, open_timeout=OPEN_TIMEOUT)
+        listener.limit = self._full
         self.port = self.server.socket.getsockname()[1]
         self.host = host
         self.guard = Guard(host, self.port)
@@ -87,6 +123,14 @@ class PreviewServer:
         self.url = f"http://{shown}:{self.port}/"
         self.thread = threading.Thread(target=self.server.serve_forever, name="fg-preview-http", daemon=True)
         self.thread.start()
+
+    def _full(self) -> bool:
+        """MAX_CONNECTIONS are open. websockets keeps every handler thread it ever started (to join them at
+        shutdown); the finished ones are let go here, so the set is the open connections."""
+        threads = self.server.handler_threads
+        with self.server.lock:
+            threads.difference_update([t for t in threads if t.ident is not None and not t.is_alive()])
+            return len(threads) >= MAX_CONNECTIONS
 
     # --- HTTP ---------------------------------------------------------------------------------
     def _response(self, status: int, body: bytes, content_type: str, host: str = "") -> Response:

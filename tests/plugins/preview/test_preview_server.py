@@ -317,3 +317,50 @@ def test_a_packet_with_a_nan_time_gives_the_page_valid_json():
         state = node._state({"weights": Packet(Weights.from_dict({"jawOpen": 0.5}), 1, t, "src", True)}, 10.0)
         assert state["latency_ms"] is None
         json.dumps(state, allow_nan=False)
+
+
+def test_a_flood_of_idle_connections_costs_no_thread_each_and_the_page_comes_back():
+    """400 idle TCP connections grew threads 22 -> 822 and, under `ulimit -n`, ended the page for good."""
+    import threading
+
+    from facegraph.plugins.preview.server import MAX_CONNECTIONS
+
+    with Running(preview_spec("flood")) as run:
+        port = run.preview.server.port
+        before = threading.active_count()
+        idle = [socket.create_connection(("127.0.0.1", port)) for _ in range(200)]
+        try:
+            wait_for(lambda: len(run.preview.server.server.handler_threads) >= MAX_CONNECTIONS - 1, "no handler ran")
+            # each open connection is websockets' handler thread and its reader: two, for at most 32
+            assert threading.active_count() - before <= 2 * MAX_CONNECTIONS + 2
+        finally:
+            for s in idle:
+                s.close()
+        wait_for(lambda: get(port)[0] == 200, "the page was not served again after the flood", timeout=30)
+
+
+def test_running_out_of_descriptors_waits_instead_of_ending_the_server(monkeypatch):
+    """accept() failing with EMFILE ended websockets' accept loop for the rest of the run."""
+    import errno
+
+    from facegraph.plugins.preview import server as server_module
+
+    listener = server_module._listen("127.0.0.1", 0)
+    calls = {"n": 0}
+    real = socket.socket.accept
+
+    def failing(self):
+        calls["n"] += 1
+        if calls["n"] <= 2:
+            raise OSError(errno.EMFILE, "Too many open files")
+        return real(self)
+
+    monkeypatch.setattr(socket.socket, "accept", failing)
+    client = socket.create_connection(listener.getsockname())
+    try:
+        connection, _ = listener.accept()
+        connection.close()
+    finally:
+        client.close()
+        listener.close()
+    assert calls["n"] == 3
