@@ -66,8 +66,7 @@ def new_pair(name: str) -> bytes:
     import zmq
 
     check_name(name)
-    folder = keys_dir()
-    folder.mkdir(parents=True, exist_ok=True, mode=0o700)
+    folder = _make_folder()
     for suffix in (".key", ".key_secret"):
         if (folder / f"{name}{suffix}").exists():
             raise KeyStoreError(f"key '{name}' exists in {folder}; refusing to replace it")
@@ -82,16 +81,40 @@ def add_public(name: str, public: str) -> None:
     """Store a peer's public key under NAME (no secret)."""
     check_name(name)
     key = check_z85(public.strip(), f"public key for '{name}'")
-    folder = keys_dir()
-    folder.mkdir(parents=True, exist_ok=True, mode=0o700)
+    folder = _make_folder()
     _write(folder / f"{name}.key", _CERT.format(name=name, what="public", public=key.decode()), 0o644)
 
 
+def _check_folder(folder: Path) -> None:
+    """A keys folder others may write to is refused, as a secret file others may read is: whoever can
+    write there can swap a peer's public key (and so read the stream) or plant a secret."""
+    try:
+        mode = stat.S_IMODE(folder.stat().st_mode)
+    except OSError:
+        return
+    if os.name == "posix" and mode & 0o022:
+        raise KeyStoreError(f"{folder} is writable by others (mode {mode:o}); anyone could replace its keys: "
+                            "run chmod 700 on it")
+
+
+def _make_folder() -> Path:
+    folder = keys_dir()
+    try:
+        folder.mkdir(parents=True, exist_ok=True, mode=0o700)
+    except OSError as exc:   # e.g. the data folder's path is a file
+        raise KeyStoreError(f"cannot make the keys folder {folder}: {exc.strerror or exc}") from None
+    _check_folder(folder)
+    return folder
+
+
 def _read_keys(path: Path) -> dict[str, str]:
+    _check_folder(path.parent)
     try:
         text = read_text_limited(path, 4096, "key file")
     except OSError as exc:
         raise KeyStoreError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise KeyStoreError(f"{path}: not a key file (not text)") from None
     return {kind: value for kind, value in _KEY_LINE.findall(text)}
 
 

@@ -25,7 +25,11 @@ from typing import Any
 from websockets.exceptions import ConnectionClosed, InvalidHandshake, InvalidURI
 from websockets.sync.client import ClientConnection, connect
 
+from facegraph.engine.files import read_text_limited
+
 log = logging.getLogger("facegraph")
+
+MAX_TOKEN_BYTES = 64 * 1024   # a token file is ~200 bytes
 # websockets >= 17 asks for connect() as a context manager unless legacy=True opts into a plain connection
 _CONNECT_OPTIONS = {"legacy": True} if "legacy" in inspect.signature(connect).parameters else {}
 
@@ -93,12 +97,18 @@ class TokenStore:
 
     def __init__(self, path: Path, plugin_name: str, plugin_developer: str):
         self.path, self.name, self.developer = Path(path), plugin_name, plugin_developer
+        self._warned = False
 
     def load(self) -> str | None:
         try:
-            data = json.loads(self.path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            mode = self.path.stat().st_mode & 0o777
+            data = json.loads(read_text_limited(self.path, MAX_TOKEN_BYTES, "token file"))
+        except (OSError, ValueError, RecursionError):   # a FIFO, /dev/zero, a file in the path: no token
             return None
+        if os.name == "posix" and mode & 0o077 and not self._warned:
+            self._warned = True
+            log.warning("%s is readable by others (mode %o): whoever reads it can drive VTube Studio as facegraph; "
+                        "run chmod 600 on it", self.path, mode)
         if not isinstance(data, dict) or data.get("pluginName") != self.name \
                 or data.get("pluginDeveloper") != self.developer:
             return None
