@@ -53,7 +53,7 @@ def read_image(path: str, max_pixels: int = MAX_PIXELS) -> np.ndarray | None:
         return None
     if data.size == 0:
         return None
-    check_declared_size(data[:1 << 16].tobytes(), max_pixels, path)
+    check_declared_size(data, max_pixels, path)   # the whole file: a JPEG's frame header may lie past 64 KB of APP1
     image = cv2.imdecode(data, cv2.IMREAD_COLOR)
     if image is None:
         return None

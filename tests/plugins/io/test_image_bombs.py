@@ -56,3 +56,58 @@ def test_an_image_folder_skips_a_bomb_with_one_counted_error(tmp_path):
     frames = [p.value.shape for p in result.packets]
     assert result.exit_code == 0 and frames == [(32, 32, 3), (20, 40, 3)]
     assert result.stats.nodes["src"].errors == 1
+
+
+def _big_app1_jpeg_bomb() -> bytes:
+    """A 30000x30000 frame header behind a 64 KB APP1 segment (past where the old check looked)."""
+    data = bomb(30000, 30000)
+    app1 = b"\xff\xe1" + struct.pack(">H", 65535) + b"\0" * 65533
+    return data[:2] + app1 + data[2:]
+
+
+def _webp_lossless(width: int, height: int) -> bytes:
+    bits = (width - 1) | ((height - 1) << 14)
+    payload = b"\x2f" + struct.pack("<I", bits) + b"\0" * 16
+    return b"RIFF" + struct.pack("<I", 4 + 8 + len(payload)) + b"WEBP" + b"VP8L" + struct.pack("<I", len(payload)) + payload
+
+
+def _tiff(width: int, height: int) -> bytes:
+    entries = [(256, 4, 1, width), (257, 4, 1, height)]
+    ifd = struct.pack("<H", len(entries)) + b"".join(struct.pack("<HHII", *e) for e in entries) + b"\0\0\0\0"
+    return b"II*\x00" + struct.pack("<I", 8) + ifd
+
+
+@pytest.mark.parametrize("data, size", [
+    (_big_app1_jpeg_bomb(), (30000, 30000)),
+    (_webp_lossless(16383, 16383), (16383, 16383)),
+    (_tiff(16000, 16000), (16000, 16000)),
+    (b"BM" + b"\0" * 16 + struct.pack("<ii", 20000, -20000) + b"\0" * 8, (20000, 20000)),
+    (b"GIF89a" + struct.pack("<HH", 40000, 40000) + b"\0" * 20, (40000, 40000)),
+    (b"P6\n# a comment\n30000 30000\n255\n", (30000, 30000)),
+])
+def test_every_accepted_formats_header_is_read_before_decoding(tmp_path, data, size):
+    assert declared_size(data) == size
+    path = tmp_path / "bomb"
+    path.write_bytes(data)
+    from facegraph.plugins.sources.image import read_image
+
+    with pytest.raises(ValueError, match=f"declares {size[0]}x{size[1]} pixels"):
+        read_image(str(path))
+
+
+def test_real_webp_tiff_and_bmp_sizes_are_read_as_opencv_writes_them():
+    image = np.zeros((30, 70, 3), np.uint8)
+    for ext in (".webp", ".tiff", ".bmp", ".ppm"):
+        ok, data = cv2.imencode(ext, image)
+        assert ok and declared_size(data.tobytes()) == (70, 30), ext
+    ok, lossless = cv2.imencode(".webp", image, [cv2.IMWRITE_WEBP_QUALITY, 101])
+    assert declared_size(lossless.tobytes()) == (70, 30)
+
+
+def test_formats_whose_size_is_not_read_are_refused_not_decoded_blind():
+    ok, data = cv2.imencode(".jp2", np.zeros((8, 8, 3), np.uint8))
+    if ok:
+        with pytest.raises(ValueError, match="JPEG 2000 images are not read"):
+            check_declared_size(data.tobytes(), 1 << 20, "x.jp2")
+    with pytest.raises(ValueError, match="Radiance HDR images are not read"):
+        check_declared_size(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n", 1 << 20, "x.hdr")
