@@ -15,12 +15,12 @@ def load_geometry(rig: Rig) -> Geometry:
     """Every rig blendshape must have a morph target / shape file; extra targets are ignored."""
     ref = rig.geometry_ref
     if ref.format == "gltf":
-        mesh = read_gltf(ref.path, ref.mesh)
+        mesh = read_gltf(ref.path, ref.mesh, wanted=rig.names)
         missing = [n for n in rig.names if n not in mesh.targets]
         if missing:
             raise RigError(f"{ref.path}: no morph target '{missing[0]}' for rig '{rig.name}'"
-                           f"{did_you_mean(missing[0], mesh.targets)} ({len(missing)} of {len(rig.names)} "
-                           f"blendshapes missing; targets: {', '.join(list(mesh.targets)[:8])}...)")
+                           f"{did_you_mean(missing[0], mesh.target_names)} ({len(missing)} of {len(rig.names)} "
+                           f"blendshapes missing; targets: {', '.join(mesh.target_names[:8])}...)")
         neutral, triangles, colors = mesh.positions, mesh.triangles, mesh.colors
         deltas = np.stack([mesh.targets[n] for n in rig.names])
     else:

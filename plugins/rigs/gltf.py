@@ -27,6 +27,7 @@ from facegraph.engine.files import MB, inside, read_limited
 from .rig import RigError, degenerate_triangles
 
 MAX_GEOMETRY_BYTES = 1024 * MB   # far above any face rig's glTF or buffer, far below a device's endless stream
+MAX_ACCESSOR_COUNT = 4_000_000   # elements of one accessor: ict52 has 14k vertices and 85k indices
 
 _COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
 _COUNTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
@@ -41,6 +42,7 @@ class MorphMesh:
     triangles: np.ndarray
     colors: np.ndarray | None
     targets: dict[str, np.ndarray]
+    target_names: tuple[str, ...] = ()   # every morph target of the mesh (`targets` may hold only those asked for)
 
 
 class _Reader:
@@ -156,6 +158,8 @@ class _Reader:
         if dtype is None or ncomp is None or not isinstance(count, int) or count < 0:
             self.fail(f"{where}: bad componentType/type/count "
                       f"({acc.get('componentType')}, {acc.get('type')}, {count})")
+        if count > MAX_ACCESSOR_COUNT:   # without a bufferView, 10^12 zeros were allocated from 60 bytes of JSON
+            self.fail(f"{where}: count {count:,} over the limit of {MAX_ACCESSOR_COUNT:,} for a face rig")
         if "bufferView" in acc:
             out = self._view(acc["bufferView"], acc.get("byteOffset", 0), dtype, count, ncomp, where).astype(np.float64)
         else:
@@ -182,17 +186,20 @@ class _Reader:
         return out
 
 
-def read_gltf(path: str | Path, mesh: int | str | None = None) -> MorphMesh:
-    """Read one mesh (index, name, or by default the first that has morph targets); RigError when malformed."""
+def read_gltf(path: str | Path, mesh: int | str | None = None, wanted=None) -> MorphMesh:
+    """Read one mesh (index, name, or by default the first that has morph targets); RigError when malformed.
+
+    `wanted` (names): decode only those morph targets (a rig of one shape on a file of 5,000 targets
+    decoded all of them, 3.4 GB); `target_names` still lists every one."""
     try:
-        return _read_gltf(path, mesh)
+        return _read_gltf(path, mesh, None if wanted is None else set(wanted))
     except (AttributeError, TypeError, KeyError, IndexError, ValueError, OverflowError) as exc:
         # a field of the wrong JSON type somewhere the checks above do not look (found by tests/fuzz)
         raise RigError(f"{path}: malformed glTF (a field of the wrong type or size): {type(exc).__name__}: "
                        f"{str(exc)[:160]}") from None
 
 
-def _read_gltf(path: str | Path, mesh: int | str | None) -> MorphMesh:
+def _read_gltf(path: str | Path, mesh: int | str | None, wanted: set | None = None) -> MorphMesh:
     reader = _Reader(Path(path))
     meshes = reader.doc.get("meshes") or []
     if not meshes:
@@ -217,7 +224,8 @@ def _read_gltf(path: str | Path, mesh: int | str | None) -> MorphMesh:
     if not isinstance(names, list) or len(names) != n_targets or len(set(names)) != len(names):
         reader.fail(f"meshes[{index}].extras.targetNames: expected {n_targets} unique names (one per morph "
                     f"target), found {names!r}"[:300])
-    positions, triangles, colors, targets = [], [], [], {n: [] for n in names}
+    positions, triangles, colors = [], [], []
+    targets = {n: [] for n in names if wanted is None or n in wanted}
     offset = 0
     for p, prim in enumerate(prims):
         where = f"meshes[{index}].primitives[{p}]"
@@ -250,6 +258,8 @@ def _read_gltf(path: str | Path, mesh: int | str | None) -> MorphMesh:
         if len(prim_targets) != n_targets:
             reader.fail(f"{where}: {len(prim_targets)} morph targets, expected {n_targets} like primitive 0")
         for name, target in zip(names, prim_targets):
+            if name not in targets:
+                continue
             if "POSITION" not in target:
                 delta = np.zeros((nv, 3))
             else:
@@ -265,7 +275,7 @@ def _read_gltf(path: str | Path, mesh: int | str | None) -> MorphMesh:
         reader.fail(f"meshes[{index}]: no triangles")
     return MorphMesh(np.concatenate(positions).astype(np.float32), np.concatenate(triangles).astype(np.int32),
                      np.concatenate(colors).astype(np.float32),
-                     {n: np.concatenate(d).astype(np.float32) for n, d in targets.items()})
+                     {n: np.concatenate(d).astype(np.float32) for n, d in targets.items()}, tuple(names))
 
 
 def write_gltf(path: str | Path, mesh: MorphMesh, name: str = "face", compact: bool = False) -> None:

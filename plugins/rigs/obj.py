@@ -18,6 +18,9 @@ from facegraph.engine.files import MB, read_text_limited
 from .rig import RigError, degenerate_triangles
 
 
+MAX_OBJ_VERTICES = 1_000_000   # ict52's face is 14k vertices; a full-body scan is a few 100k
+
+
 def read_obj(path: str | Path, check_faces: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """(positions (V, 3), triangles (F, 3), colours (V, 3) or None when no vertex has colours).
 
@@ -31,6 +34,9 @@ def read_obj(path: str | Path, check_faces: bool = True) -> tuple[np.ndarray, np
         raise RigError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise RigError(f"{path}: not a text OBJ file") from None
+    vertex_lines = text.count("\nv ") + text.startswith("v ")
+    if vertex_lines > MAX_OBJ_VERTICES:   # counted before parsing: 2 M vertices took 736 MB and 37 s
+        raise RigError(f"{path}: {vertex_lines:,} vertices, over the limit of {MAX_OBJ_VERTICES:,} for a face rig")
     verts: list[list[float]] = []
     colors: list[list[float] | None] = []
     faces: list[list[int]] = []

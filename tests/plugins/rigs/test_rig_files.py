@@ -231,3 +231,33 @@ def test_a_gltf_buffer_symlinked_out_of_the_folder_is_refused(tmp_path):
     (path.parent / "quad.gltf").write_text(json.dumps(gltf))
     with pytest.raises(RigError, match="uri 'data/.*' points outside the rig folder"):
         load_rig(path).geometry()
+
+
+def test_an_accessor_of_a_trillion_elements_without_a_buffer_is_one_line(tmp_path):
+    path = write_gltf_rig(tmp_path)
+    doc = json.loads((tmp_path / "quad.gltf").read_text())
+    position = doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+    doc["accessors"][position] = {"componentType": 5126, "count": 10 ** 12, "type": "VEC3"}
+    (tmp_path / "quad.gltf").write_text(json.dumps(doc))
+    with pytest.raises(RigError, match="count 1,000,000,000,000 over the limit of 4,000,000"):
+        load_rig(path).geometry()
+
+
+def test_only_the_rigs_own_morph_targets_are_decoded(tmp_path):
+    """A rig of two shapes on a file of thousands of targets decodes two (5,000 took 3.4 GB)."""
+    from facegraph.plugins.rigs.gltf import MorphMesh, write_gltf
+
+    extra = {f"t{i}": LIFT * (i % 3) for i in range(300)}
+    write_gltf(tmp_path / "quad.gltf", MorphMesh(QUAD, QUAD_TRIS, COLORS, {"lift": LIFT, "widen": WIDEN, **extra}))
+    (tmp_path / "rig.yaml").write_text(rig_yaml("{format: gltf, path: quad.gltf}"))
+    mesh = read_gltf(tmp_path / "quad.gltf", wanted=["lift", "widen"])
+    assert set(mesh.targets) == {"lift", "widen"} and len(mesh.target_names) == 302
+    assert load_rig(tmp_path / "rig.yaml").geometry().deltas.shape == (2, 4, 3)
+
+
+def test_an_obj_of_too_many_vertices_is_refused_before_parsing(tmp_path):
+    from facegraph.plugins.rigs.obj import MAX_OBJ_VERTICES
+
+    (tmp_path / "big.obj").write_text("v 0 0 0\n" * (MAX_OBJ_VERTICES + 1))
+    with pytest.raises(RigError, match="1,000,001 vertices, over the limit of 1,000,000"):
+        read_obj(tmp_path / "big.obj")
