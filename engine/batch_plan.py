@@ -92,6 +92,9 @@ def find_inputs(patterns: list[str]) -> list[Path]:
     for pattern in patterns:
         matched = sorted(glob.glob(os.path.expanduser(pattern), recursive=True))
         files = [Path(m).resolve() for m in matched if not os.path.isdir(m)]
+        special = [f for f in files if f.exists() and not f.is_file()]
+        if special:   # a FIFO would block the worker that opens it, for good
+            raise FacegraphError(f"--inputs {pattern!r}: {special[0]} is a device, FIFO or socket, not a file")
         if not files:
             what = "only folders" if matched else "no file"
             raise FacegraphError(f"--inputs {pattern!r}: matches {what}; expected files such as 'takes/*.mp4'")

@@ -39,12 +39,16 @@ def _render(args: argparse.Namespace) -> int:
     rig = load_rig(args.rig)
     mapping = {}
     if args.weights:
+        from facegraph.engine.files import MB, read_text_limited
+
         try:
-            mapping = json.loads(Path(args.weights).read_text(encoding="utf-8"))
-        except OSError as exc:
+            mapping = json.loads(read_text_limited(args.weights, 16 * MB, "weights file"))
+        except OSError as exc:   # a FIFO or a device is refused unread (FileLimitError)
             raise FacegraphError(f"{args.weights}: cannot read: {exc.strerror or exc}") from None
         except json.JSONDecodeError as exc:
             raise FacegraphError(f"{args.weights}: not valid JSON: {exc.msg} (line {exc.lineno})") from None
+        except (UnicodeDecodeError, RecursionError):
+            raise FacegraphError(f"{args.weights}: not a JSON object of weights (not text, or nested too deep)") from None
         if not isinstance(mapping, dict):
             raise FacegraphError(f"{args.weights}: expected a JSON object {{shape_name: weight}}, "
                                  f"found {type(mapping).__name__}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+import stat
 import time
 
 import cv2
@@ -20,6 +21,8 @@ def open_video(path: str) -> cv2.VideoCapture:
         raise NodeError(f"config 'path': no such video file: {path}")
     if os.path.isdir(path):
         raise NodeError(f"config 'path': expected a video file, found a folder: {path}")
+    if not stat.S_ISREG(os.stat(path).st_mode):   # OpenCV blocks forever on a FIFO
+        raise NodeError(f"config 'path': expected a video file, found a device, FIFO or socket: {path}")
     if not os.access(path, os.R_OK):
         raise NodeError(f"config 'path': video file is not readable (permissions): {path}")
     cap = cv2.VideoCapture(path)
