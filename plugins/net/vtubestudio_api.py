@@ -73,7 +73,10 @@ def parse_response(text: str | bytes) -> dict:
     """A response as a dict; ValueError for anything that is not a well-formed API message."""
     if isinstance(text, bytes):
         text = text.decode("utf-8")  # UnicodeDecodeError is a ValueError
-    message = json.loads(text)
+    try:
+        message = json.loads(text)
+    except RecursionError:   # 100,000 nested arrays: malformed like any other, never the helper thread's end
+        raise ValueError("nested too deep: not an API message") from None
     if not isinstance(message, dict):
         raise ValueError(f"expected a JSON object, found {type(message).__name__}")
     if message.get("apiName") != API_NAME:
@@ -116,6 +119,15 @@ class TokenStore:
         return token if isinstance(token, str) and token else None
 
     def save(self, token: str) -> None:
+        """Write the token 0600; a path that cannot hold it (a file in the way, /dev/zero) is logged, not fatal:
+        VTube Studio then asks again next run."""
+        try:
+            self._write(token)
+        except OSError as exc:
+            log.error("cannot store the VTube Studio token in %s: %s; it is used for this run only (VTube Studio "
+                      "will ask again next run; set token_file)", self.path, exc.strerror or exc)
+
+    def _write(self, token: str) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         text = json.dumps({"pluginName": self.name, "pluginDeveloper": self.developer,
                            "authenticationToken": token})

@@ -22,7 +22,7 @@ import threading
 import time
 from pathlib import Path
 
-from facegraph.engine import ConfigError, Field, Input, Schema, Sink
+from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
 from facegraph.engine.ports import WEIGHTS
 from facegraph.engine.user_dirs import platform_dir
 from facegraph.plugins.net.latest_slot import LatestSlot
@@ -181,6 +181,7 @@ class VtubeStudioSink(Sink):
         self._down_since: float | None = None
         self._ever_connected = False
         self.denied = False
+        self._failed: Exception | None = None
         self._thread = threading.Thread(target=self._run, name=f"vtubestudio-{self.id}", daemon=True)
         self._thread.start()
 
@@ -191,6 +192,8 @@ class VtubeStudioSink(Sink):
         return inject_data(face, values)
 
     def process(self, packets):
+        if self._failed is not None:   # the sender thread is gone: the run must not go on sending nothing
+            raise NodeError(f"the VTube Studio sender stopped: {type(self._failed).__name__}: {self._failed}")
         data = self.frame_data(packets["weights"].value)
         with self._slot.lock:
             if self.denied or self._slot.put(data):   # denied: nothing goes out; else a replaced frame
@@ -219,6 +222,13 @@ class VtubeStudioSink(Sink):
         self._down_since, self._ever_connected = None, True
 
     def _run(self) -> None:
+        try:
+            self._send_loop()
+        except Exception as exc:   # a bug or an unforeseen failure: process() ends the run with it
+            log.debug("vtubestudio sender", exc_info=True)
+            self._failed = exc
+
+    def _send_loop(self) -> None:
         backoff = 0.0
         interval = 1.0 / self.config.rate if self.config.rate else 0.0
         next_send = 0.0

@@ -245,3 +245,30 @@ def test_a_slow_vtube_studio_gets_the_newest_frames_and_the_rest_are_counted(tmp
     assert server.violations == []
     opened = [next(p["value"] for p in d["parameterValues"] if p["id"] == "MouthOpen") for d in server.injections]
     assert opened == sorted(opened) and opened[-1] == pytest.approx(119 / 120, abs=1e-4)  # latest wins, last sent
+
+
+def test_a_reply_nested_a_hundred_thousand_deep_is_malformed_not_the_senders_end(vts, tmp_path):
+    graph = vts_graph(live_frames(60), tmp_path, vts.port)
+    threading.Timer(0.3, lambda: vts.send_malformed("[" * 100_000 + "]" * 100_000)).start()
+    assert graph.run().exit_code == 0
+    node = graph.nodes["vts"]
+    assert node.session.malformed == 1 and node._failed is None and len(vts.injections) == node.sent > 30
+
+
+def test_a_token_file_that_cannot_be_written_is_logged_and_the_run_goes_on(vts, tmp_path, caplog):
+    (tmp_path / "file").write_text("")
+    graph = vts_graph(live_frames(40), tmp_path, vts.port, token_file=str(tmp_path / "file" / "token.json"))
+    with caplog.at_level(logging.ERROR, logger="facegraph"):
+        assert graph.run().exit_code == 0
+    assert any("cannot store the VTube Studio token" in r.getMessage() for r in caplog.records)
+    assert graph.nodes["vts"].sent > 10
+
+
+def test_a_sender_that_dies_ends_the_run_loudly(vts, tmp_path, monkeypatch):
+    from facegraph.plugins.sinks.vtubestudio import VtubeStudioSink
+
+    def broken(self):
+        raise RuntimeError("a bug in the sender")
+    monkeypatch.setattr(VtubeStudioSink, "_send_loop", broken)
+    result = vts_graph(live_frames(60), tmp_path, vts.port).run()
+    assert result.exit_code != 0 and "the VTube Studio sender stopped: RuntimeError: a bug in the sender" in result.message
