@@ -21,7 +21,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from .batch_plan import WORK_DIR, Job, Plan
+from .batch_plan import REPORT_NAME, WORK_DIR, Job, Plan
 from .progress import Progress
 
 ENGINES = ("local", "ray")
@@ -90,7 +90,7 @@ def run_batch(plan: Plan, engine: str = "local", workers: int | None = None, add
               report: str | Path | None = None, progress: bool = True, stream=None) -> dict:
     """Run every job of the plan; returns the report (also written to `report`, default --out/batch-report.json)."""
     stream = stream or sys.stderr
-    report_path = Path(report) if report else plan.out / "batch-report.json"
+    report_path = Path(report) if report else plan.out / REPORT_NAME
     earlier = _previous_rows(report_path)
     rows = [{**earlier.get(job.input, {}), "input": job.input, "status": "skipped", "error": None,
              "outputs": sorted(job.outputs.values())} for job in plan.skipped]

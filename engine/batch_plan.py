@@ -13,6 +13,7 @@ Both go through the same overrides as `--set`. Every mistake is one FacegraphErr
 from __future__ import annotations
 
 import glob
+import logging
 import os
 import shutil
 import tempfile
@@ -25,6 +26,9 @@ from .node import Source
 from .registry import load_registry
 from .spec import apply_overrides, load_spec
 
+log = logging.getLogger("facegraph")
+
+REPORT_NAME = "batch-report.json"   # the report's default name inside --out (batch.py)
 WORK_DIR = ".facegraph-batch"   # temporary outputs inside --out (same file system: the final rename is atomic)
 
 
@@ -91,7 +95,15 @@ def find_inputs(patterns: list[str]) -> list[Path]:
     found: dict[Path, None] = {}
     for pattern in patterns:
         matched = sorted(glob.glob(os.path.expanduser(pattern), recursive=True))
-        files = [Path(m).resolve() for m in matched if not os.path.isdir(m)]
+        files = []
+        for m in matched:
+            if os.path.isdir(m):
+                continue
+            resolved = Path(m).resolve()
+            if resolved in found or resolved in files:   # a link to an input already listed: read once, said so
+                log.warning("--inputs: %s is the same file as %s (a link); it is read once", m,
+                            next(f for f in (*found, *files) if f == resolved))
+            files.append(resolved)
         special = [f for f in files if f.exists() and not f.is_file()]
         if special:   # a FIFO would block the worker that opens it, for good
             raise FacegraphError(f"--inputs {pattern!r}: {special[0]} is a device, FIFO or socket, not a file")
@@ -140,6 +152,9 @@ def make_plan(graph_file: str, patterns: list[str], out: str | Path, overrides: 
     jobs, skipped = [], []
     for stem, path in by_stem.items():
         job = Job(str(path), stem, _output_names(graph, stem))
+        clash = [name for name in job.outputs.values() if name == REPORT_NAME or name.startswith(WORK_DIR)]
+        if clash:   # it would overwrite the batch's own report (or be overwritten by it)
+            raise FacegraphError(f"--inputs: {path} would write {clash[0]}, the batch's own report; rename it")
         done = all((out / name).is_file() for name in job.outputs.values())
         (skipped if done else jobs).append(job)
     reads = {f"{n}.{f}": str(getattr(graph.nodes[n].config, f)) for n, f in file_fields(graph, "read")

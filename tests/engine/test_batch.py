@@ -156,3 +156,45 @@ def test_engine_ray_without_ray_names_the_extra(monkeypatch, cli, clips, tmp_pat
     assert err == ("facegraph: --engine ray needs Ray, which is not installed; install the extra: "
                    "pip install 'facegraph[ray]'\n")
     assert not (tmp_path / "o").exists()
+
+
+def test_input_names_that_would_hit_the_report_or_hide_as_links_are_said(clips, tmp_path, cli, write_graph, caplog):
+    """`batch-report.mp4` writing batch-report.json overwrote the report; a link to an input was dropped unsaid."""
+    import logging
+    import shutil
+
+    graph = write_graph("""
+        version: 1
+        nodes:
+          - {id: src, type: source.video, config: {path: x.avi}}
+          - {id: log, type: sink.jsonl, inputs: {in: src.frame}, config: {path: frames.json}}
+        """)
+    named = tmp_path / "in"
+    named.mkdir()
+    shutil.copy(clips[0], named / "batch-report.avi")
+    code, _, err = cli("batch", graph, "--inputs", named / "*.avi", "--out", tmp_path / "out", "--quiet")
+    assert code == 1 and "would write batch-report.json, the batch's own report" in err
+
+    linked = tmp_path / "linked"
+    linked.mkdir()
+    shutil.copy(clips[0], linked / "a.avi")
+    os.symlink(linked / "a.avi", linked / "b.avi")
+    from facegraph.engine.batch_plan import find_inputs
+
+    with caplog.at_level(logging.WARNING, "facegraph"):
+        assert len(find_inputs([str(linked / "*.avi")])) == 1
+    assert any("b.avi is the same file as" in r.getMessage() and "read once" in r.getMessage() for r in caplog.records)
+
+
+def test_an_input_with_a_hash_in_its_name_is_read_as_named(tmp_path, cli):
+    import shutil
+
+    from tests.engine.batch_support import make_clips as clips_in
+
+    source = clips_in(tmp_path / "made", 1, 4)[0]
+    takes = tmp_path / "takes"
+    takes.mkdir()
+    shutil.copy(source, takes / "take #1.avi")
+    code, _, err = cli("batch", GRAPH, "--inputs", takes / "*.avi", "--out", tmp_path / "out", "--quiet")
+    assert code == 0, err
+    assert any(p.name.startswith("take #1") for p in (tmp_path / "out").iterdir())
