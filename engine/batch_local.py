@@ -9,11 +9,29 @@ hold threads, a test runner's or onnxruntime's, that fork would copy mid-lock).
 from __future__ import annotations
 
 import multiprocessing
+import os
+import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
 from .batch_job import run_job
 from .batch_plan import WORK_DIR, Job, Plan
+
+
+def _watch_parent() -> None:
+    """A pool worker ends when the batch process dies (SIGKILL leaves no one to stop it): without this the
+    workers ran their takes on to the end and then died with a BrokenPipeError traceback."""
+    if os.name != "posix":
+        return
+    parent = os.getppid()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="fg-batch-parent", daemon=True).start()
 
 
 def _task(args: tuple) -> tuple[Job, dict, dict]:
@@ -34,5 +52,5 @@ def local_results(plan: Plan, jobs: list[Job], workers: int) -> Iterator[tuple[J
     if workers == 1 or len(tasks) == 1:
         yield from map(_task, tasks)
         return
-    with multiprocessing.get_context("spawn").Pool(min(workers, len(tasks))) as pool:
+    with multiprocessing.get_context("spawn").Pool(min(workers, len(tasks)), _watch_parent) as pool:
         yield from pool.imap_unordered(_task, tasks)

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 
 from .commands import Command
 from .hookspecs import hookimpl
@@ -49,9 +51,34 @@ def run(args: argparse.Namespace) -> int:
         if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
             raise FacegraphError(f"--report {args.report}: cannot write there (no such folder, or not writable)")
     plan = make_plan(args.graph, args.inputs, args.out, args.overrides)
-    report = run_batch(plan, args.engine, args.workers, args.address, args.report, progress=not args.quiet,
-                       stream=sys.stderr)
+    previous = _stop_on_sigterm()
+    try:
+        report = run_batch(plan, args.engine, args.workers, args.address, args.report, progress=not args.quiet,
+                           stream=sys.stderr)
+    except (KeyboardInterrupt, _Terminated) as exc:   # the pool is terminated on the way out (its `with`)
+        signame = "SIGTERM" if isinstance(exc, _Terminated) else "Ctrl-C"
+        print(f"facegraph: batch stopped by {signame}: finished takes are in {plan.out}; the same command "
+              "resumes with the rest", file=sys.stderr)
+        return 143 if isinstance(exc, _Terminated) else 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return 1 if report["failed"] else 0
+
+
+class _Terminated(Exception):
+    """SIGTERM arrived: unwind like Ctrl-C (the workers are stopped, the finished takes kept)."""
+
+
+def _stop_on_sigterm():
+    """Turn SIGTERM into _Terminated in the main thread (it printed a traceback at the signal); the old handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum, frame):
+        raise _Terminated()
+
+    return signal.signal(signal.SIGTERM, handler)
 
 
 @hookimpl

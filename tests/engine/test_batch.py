@@ -198,3 +198,29 @@ def test_an_input_with_a_hash_in_its_name_is_read_as_named(tmp_path, cli):
     code, _, err = cli("batch", GRAPH, "--inputs", takes / "*.avi", "--out", tmp_path / "out", "--quiet")
     assert code == 0, err
     assert any(p.name.startswith("take #1") for p in (tmp_path / "out").iterdir())
+
+
+@pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_a_batch_stopped_by_a_signal_leaves_no_worker_running_and_no_traceback(tmp_path, sig):
+    """SIGTERM printed a traceback; after either, the pool's workers ran their takes on and died on a broken pipe."""
+    clips = make_clips(tmp_path / "long", 2, 600)
+    out = tmp_path / "out"
+    exe = os.path.join(os.path.dirname(sys.executable), "facegraph")
+    batch = subprocess.Popen([exe, "batch", str(GRAPH), "--inputs", str(tmp_path / "long" / "*"), "--out", str(out),
+                              "--workers", "2", "--set", "take.flush_interval=0", *DETERMINISTIC, "--quiet"], cwd=REPO,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    partial = [out / ".facegraph-batch" / f"take{i}" / f"take{i}.csv" for i in range(2)]
+    while time.monotonic() < deadline and not all(p.is_file() and p.read_text().count("\n") > 3 for p in partial):
+        assert batch.poll() is None, batch.communicate()
+        time.sleep(0.05)
+    batch.send_signal(sig)
+    _, err = batch.communicate(timeout=30)
+    assert "Traceback" not in err, err
+    if sig == signal.SIGTERM:
+        assert batch.returncode == 143 and "batch stopped by SIGTERM" in err
+    sizes = [p.stat().st_size for p in partial]
+    time.sleep(2.0)   # a worker still running would go on writing its take
+    assert [p.stat().st_size for p in partial] == sizes
+    assert len(clips) == 2
