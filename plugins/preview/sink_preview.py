@@ -120,6 +120,14 @@ class PreviewSink(Sink):
                 raise ConfigError("rig", str(exc)) from None
         if config.calibration_name and not config.calibration_model:
             raise ConfigError("calibration_model", "the calibration routine needs the mapper file it calibrates")
+        if config.calibration_model:   # read now (bounded): a bad file is a start-up line, not a failed button
+            from facegraph.plugins.mappers.calibration import read_model
+            from facegraph.plugins.mappers.files import MapperFileError
+
+            try:
+                read_model(config.calibration_model)
+            except MapperFileError as exc:
+                raise ConfigError("calibration_model", str(exc)) from None
         if len(config.mapper_rigs) > len(config.mappers):
             raise ConfigError("mapper_rigs", f"{len(config.mapper_rigs)} rig files for {len(config.mappers)} mappers")
         for path in config.mapper_rigs:
