@@ -12,6 +12,15 @@ REPO = Path(__file__).resolve().parents[1]
 FACS50 = REPO / "graphs" / "rigs" / "facs50" / "rig.yaml"
 
 
+def facs50_geometry(folder: Path) -> None:
+    """Copy facs50's glTF and buffer into `folder`: a rig file written there reads geometry from its own folder
+    only (rigs are confined, docs/security.md), so an edited copy of facs50's rig.yaml needs them beside it."""
+    import shutil
+
+    for name in ("facs50.gltf", "facs50.bin"):
+        shutil.copy(FACS50.parent / name, folder / name)
+
+
 def make_plugin_dist(root: Path, dist_name: str, module: str, body: str, entry_name: str) -> None:
     """A real installed distribution (dist-info + module) that importlib.metadata discovers under `root`."""
     (root / f"{module}.py").write_text(textwrap.dedent(body))

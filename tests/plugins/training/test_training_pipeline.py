@@ -24,7 +24,7 @@ from facegraph.plugins.training.stage1 import Stage1, resolve
 from facegraph.plugins.training.trainer import DataOptions, DataSet, make_dataset
 from tests.fakes.maya_render import rendering_maya_server
 from tests.plugins.face_support import model_ready
-from tests.support import FACS50, REPO
+from tests.support import FACS50, REPO, facs50_geometry
 
 @pytest.fixture(scope="module", autouse=True)
 def model():
@@ -152,8 +152,8 @@ def test_eval_refuses_a_mapper_of_another_rig(tmp_path, trained, cli):
     _, out, _ = trained
     other = tmp_path / "rig.yaml"
     text = FACS50.read_text().replace("name: facs50", "name: other").replace("- name: gazeDown", "- name: gazeDn")
-    text = text.replace("[gazeUp, gazeDown]", "[gazeUp, gazeDn]").replace("path: facs50.gltf",
-                                                                          f"path: {FACS50.parent / 'facs50.gltf'}")
+    text = text.replace("[gazeUp, gazeDown]", "[gazeUp, gazeDn]")
+    facs50_geometry(tmp_path)
     other.write_text(text)
     code, _, err = cli("rig", "eval", other, out, "--samples", "5", "--quiet")
     assert code != 0 and "not rig 'other'" in err and len(err.strip().splitlines()) == 1
@@ -190,8 +190,8 @@ def test_geometric_fast_path_needs_a_landmark_map(rig, tmp_path, cli):
     start = text.index("landmarks:")
     end = text.index("maya:")
     other = tmp_path / "rig.yaml"
-    other.write_text(text[:start] + text[end:].replace("path: facs50.gltf", f"path: {FACS50.parent / 'facs50.gltf'}"))
-    other.write_text(other.read_text().replace("path: facs50.gltf", f"path: {FACS50.parent / 'facs50.gltf'}"))
+    facs50_geometry(tmp_path)
+    other.write_text(text[:start] + text[end:])
     code, _, err = cli("rig", "train", other, "--renderer", "geometric", "--samples", "10", "--out", tmp_path / "m.onnx")
     assert code != 0 and "needs a 'landmarks' map" in err
 
@@ -354,8 +354,8 @@ def test_a_rig_whose_neutral_shows_no_face_is_one_line_not_a_hang(tmp_path, cli)
     """A worker whose set-up fails reports it through its first task (a Pool respawns failed initialisers forever)."""
     import re
 
-    text = re.sub(r"\nrender:.*", "", FACS50.read_text().replace("path: facs50.gltf",
-                                                                f"path: {FACS50.parent / 'facs50.gltf'}"))
+    text = re.sub(r"\nrender:.*", "", FACS50.read_text())
+    facs50_geometry(tmp_path)
     rig = tmp_path / "tiny.yaml"
     rig.write_text(text + "\nrender: {fill: 0.03}\n")          # a face 8 px wide: nothing to track
     code, _, err = cli("rig", "train", rig, "--samples", "80", "--workers", "2", "--out", tmp_path / "m.onnx",
