@@ -168,7 +168,7 @@ class IFacialMocapSink(Sink):
         self.encoder = IFacialMocapEncoder(cfg.head, cfg.eyes)
         self.clients: dict[str, tuple[tuple, str]] = {}   # host -> (address, separator)
         self.sent = self.dropped = self.skipped = self.ignored = 0
-        self._logged_bad = self._logged_tcp = self._logged_self = False
+        self._logged_bad = self._logged_tcp = self._logged_self = self._logged_full = False
         self._warned: set[tuple[str, ...]] = set()
         self._last_t: float | None = None
 
@@ -197,7 +197,14 @@ class IFacialMocapSink(Sink):
                     continue
                 if host not in self.clients:
                     if len(self.clients) >= MAX_CLIENTS:
-                        self.clients.pop(next(iter(self.clients)))
+                        # full: a newcomer never takes a receiver's place (8 strangers' requests evicted the
+                        # real receiver); it waits until facegraph is restarted or a receiver's host asks anew
+                        self.ignored += 1
+                        if not self._logged_full:
+                            self._logged_full = True
+                            log.warning("sink '%s': already streaming to %d receivers; ignoring %s (and further "
+                                        "newcomers, silently)", self.id, MAX_CLIENTS, host)
+                        continue
                     log.info("sink '%s': streaming to %s:%d (%s)", self.id, host, target[1],
                              "v2 name&value" if kind == "&" else "name-value")
                 self.clients[host] = (target, kind)
