@@ -88,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
         if result.exit_code:
             return result.exit_code
         raise FacegraphError(f"calibrate: {outcome[1] if outcome else 'the routine did not run'}")
-    keys = " ".join(f"--set {node}.calibration={args.name}" for node in (regressor, mapper) if node)
+    keys = " ".join(f"--set {node}.calibration={args.name}" + (f" --set {node}.dir={args.dir}" if args.dir else "")
+                    for node in (regressor, mapper) if node)
     print(f"use it: facegraph run {args.graph} {keys}")
     return 0
 

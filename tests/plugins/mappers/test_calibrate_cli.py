@@ -84,7 +84,8 @@ def test_the_cli_routine_on_a_video_saves_a_calibration_that_changes_the_mapper(
     assert lines[1] == "[1/3] Relax your face and look at the camera - in 1 s"
     assert "  smile: the face was seen in 0 of 8 frames; once more" in lines
     assert "[3/3] Smile broadly, both corners up (again) - in 1 s" in lines
-    assert lines[-1] == f"use it: facegraph run {graph} --set expr.calibration=me --set rig.calibration=me"
+    assert lines[-1] == (f"use it: facegraph run {graph} --set expr.calibration=me --set expr.dir={folder} "
+                         f"--set rig.calibration=me --set rig.dir={folder}")
     saved = json.loads((folder / "me.mapper.json").read_text())
     assert [p["pose"] for p in saved["poses"]] == ["neutral", "jaw open", "smile"]
     assert (folder / "me.json").is_file()           # the regressor's neutral, captured in the routine's neutral
