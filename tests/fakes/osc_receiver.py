@@ -6,7 +6,7 @@ import socket
 import threading
 
 from pythonosc.dispatcher import Dispatcher
-from pythonosc.osc_server import ThreadingOSCUDPServer
+from pythonosc.osc_server import BlockingOSCUDPServer
 
 
 class OscReceiver:
@@ -17,7 +17,10 @@ class OscReceiver:
         self.done = threading.Condition()
         dispatcher = Dispatcher()
         dispatcher.set_default_handler(self._handle)
-        self.server = ThreadingOSCUDPServer(("127.0.0.1", 0), dispatcher)
+        # one thread, so arrival order is handling order (a thread per datagram reordered frames under load,
+        # and the order tests failed now and then); a large buffer so a burst is not lost meanwhile
+        self.server = BlockingOSCUDPServer(("127.0.0.1", 0), dispatcher)
+        self.server.socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 * 1024 * 1024)
         self.port = self.server.server_address[1]
         threading.Thread(target=self.server.serve_forever, daemon=True).start()
 

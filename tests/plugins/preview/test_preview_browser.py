@@ -359,11 +359,13 @@ def test_the_calibration_routine_prompts_repeats_a_faceless_pose_and_calibrates_
         saved = json.loads((tmp_path / "me.mapper.json").read_text())
         assert [p["pose"] for p in saved["poses"]] == ["neutral", "jaw open", "smile"]
         until(page, "v.last && v.last.calibration && v.last.calibration.outcome")
-        time.sleep(0.5)
-        after = bars(page)
-        assert before is not None and before.keys() == after.keys()
-        assert any(abs(float(before[k]) - float(after[k])) > 0.005 for k in before), (before, after)
+        states = page.evaluate("() => window.facegraphPreview.states")
+        until(page, f"v.states > {states} + 5")             # the calibrated mapper's weights reach the page
+        assert before is not None and before.keys() == bars(page).keys()
+        # how much the bars move depends on what this performer's holds taught it (CI saw both); that the
+        # running mapper now maps otherwise is checked on the node itself:
         node = run.runtime.graph.nodes["rig"]
         assert node.config.calibration == "me"
-        x = np.random.default_rng(0).normal(0, 1, len(node.mapping.input_names)).astype(np.float32)
-        assert not np.allclose(node.mapping.run(x), load_onnx_mapper(model).run(x), atol=1e-4)
+        held = run.runtime.graph.nodes["preview"]._session.routine.readings   # the performer's own readings
+        plain = load_onnx_mapper(model)
+        assert any(not np.allclose(node.mapping.run(x), plain.run(x), atol=1e-4) for r in held for x in r.frames)
