@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import REPO, run_facegraph
-from tests.engine.batch_support import DETERMINISTIC, GRAPH, make_clips, outputs
+from tests.engine.batch_support import DETERMINISTIC, GRAPH, make_clips, outputs, same_takes
 
 OBJECT_STORE = str(80 * 1024 * 1024)   # per node: small, the clips are a few hundred KB
 
@@ -135,7 +135,7 @@ def test_ray_batch_gives_the_local_engines_outputs(cluster, takes, tmp_path):
     clips, local = takes
     done = _batch(address, clips, tmp_path / "out")
     assert done.returncode == 0, done.stderr
-    assert outputs(tmp_path / "out") == local                 # byte for byte, all six
+    same_takes(outputs(tmp_path / "out"), local)             # all six, to the numbers
     report = json.loads((tmp_path / "out" / "batch-report.json").read_text())
     assert report["engine"] == "ray" and [r["status"] for r in report["inputs"]] == ["done"] * 6
     assert [r["frames"] for r in report["inputs"]] == [10] * 6
@@ -167,7 +167,7 @@ def test_a_worker_killed_mid_batch_is_retried_and_every_output_written_once(clus
     _, err = batch.communicate(timeout=180)
     assert killed is not None, "no Ray task was seen running to kill"
     assert batch.returncode == 0, err
-    assert outputs(tmp_path / "out") == local                 # complete, byte for byte
+    same_takes(outputs(tmp_path / "out"), local)             # complete
     report = json.loads((tmp_path / "out" / "batch-report.json").read_text())
     assert sorted(os.path.basename(r["input"]) for r in report["inputs"]) == [c.name for c in clips]   # once each
     assert all(r["status"] == "done" for r in report["inputs"])
@@ -260,7 +260,7 @@ def test_no_address_starts_a_cluster_of_this_run_only(takes, tmp_path):
                          "--workers", "1", "--quiet", *DETERMINISTIC, cwd=REPO, timeout=180,
                          env={"RAY_ADDRESS": ""})   # not a cluster of the environment's either
     assert done.returncode == 0, done.stderr
-    assert outputs(tmp_path / "out") == {"take0.csv": local["take0.csv"]}
+    same_takes(outputs(tmp_path / "out"), {"take0.csv": local["take0.csv"]})
 
 
 def test_an_address_where_no_cluster_answers_is_one_line(tmp_path, cli, takes, monkeypatch):

@@ -27,3 +27,22 @@ def make_clips(folder: Path, count: int, frames: int, size=(320, 240)) -> list[P
 def outputs(folder: Path) -> dict[str, bytes]:
     """Every file directly in `folder` but the report, by name."""
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file() and p.name != "batch-report.json"}
+
+
+def same_takes(got: dict[str, bytes], expected: dict[str, bytes], atol: float = 0.02) -> None:
+    """The same take files: names, headers, rows and timecodes exactly, the values within `atol`.
+
+    Two processes reading one clip agree to the bit nearly always, but not always: the face mesh on
+    OpenVINO's CPU plugin moved head and eye angles by up to ~0.01 between runs under load (2 runs in 4
+    on the 2-core CI machine), so values are compared as numbers, not bytes."""
+    import numpy as np
+
+    assert sorted(got) == sorted(expected)
+    for name in expected:
+        a, b = got[name].decode().splitlines(), expected[name].decode().splitlines()
+        assert a[0] == b[0] and len(a) == len(b), name
+        for row_a, row_b in zip(a[1:], b[1:]):
+            cells_a, cells_b = row_a.split(","), row_b.split(",")
+            assert cells_a[:2] == cells_b[:2], (name, row_a[:40], row_b[:40])   # timecode, shape count
+            np.testing.assert_allclose(np.array(cells_a[2:], float), np.array(cells_b[2:], float), atol=atol,
+                                       err_msg=name)
