@@ -69,20 +69,24 @@ def calibration_path(folder: Path, name: str) -> Path:
     return folder / f"{name}.json"
 
 
-def save(calibration: Calibration, folder: Path) -> Path:
-    """Write atomically (a half-written file never replaces a good one); returns the path."""
-    folder.mkdir(parents=True, exist_ok=True)
-    path = calibration_path(folder, calibration.name)
-    fd, tmp = tempfile.mkstemp(prefix=f".{calibration.name}.", suffix=".tmp", dir=folder)
+def write_atomic(path: Path, data: dict, indent: int | None = 1) -> Path:
+    """Write `data` as JSON to `path` atomically (a half-written file never replaces a good one)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(calibration.to_json(), f, indent=1)
+            json.dump(data, f, indent=indent)
             f.write("\n")
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def save(calibration: Calibration, folder: Path) -> Path:
+    """Write `<folder>/<name>.json` atomically; returns the path."""
+    return write_atomic(calibration_path(folder, calibration.name), calibration.to_json())
 
 
 def load(folder: Path, name: str) -> Calibration:

@@ -13,18 +13,16 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from facegraph.engine.files import MB, read_limited, read_text_limited
-from facegraph.plugins.filters.calibration_store import CalibrationFileError, calibrations_dir, check_name
+from facegraph.engine.files import MB, read_text_limited
+from facegraph.plugins.filters.calibration_store import CalibrationFileError, calibrations_dir, check_name, write_atomic
 
 from .adapt import Adaptation, TrainedSolve, calibrated_constants
-from .files import MAX_MAPPER_BYTES, MapperFile, MapperFileError, embed_external_data, initializers, mapper_from_model
+from .files import MapperFile, MapperFileError, embed_external_data, initializers, mapper_from_model, read_onnx
 
 FORMAT = "facegraph.mapper-calibration"
 VERSION = 1
@@ -42,18 +40,7 @@ def calibration_file(folder: Path, name: str) -> Path:
 
 def read_model(path: str):
     """(ONNX model, its bytes' SHA-256) of a mapper file; MapperFileError as load_onnx_mapper words it."""
-    import onnx
-
-    try:
-        raw = read_limited(path, MAX_MAPPER_BYTES, "mapper file")
-    except FileNotFoundError:
-        raise MapperFileError(f"{path}: no such file") from None
-    except OSError as exc:
-        raise MapperFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    try:
-        model = onnx.load_from_string(raw)
-    except Exception as exc:  # onnx's DecodeError and friends
-        raise MapperFileError(f"{path}: not a readable ONNX model ({type(exc).__name__})") from None
+    model, raw = read_onnx(path)
     embed_external_data(model, path)
     return model, hashlib.sha256(raw).hexdigest()
 
@@ -85,18 +72,7 @@ def save(folder: Path, name: str, mapper_path: str, ident: dict, adaptation: Ada
             "poses": adaptation.report,
             "neutral": [float(v) for v in adaptation.neutral],
             "directions": {shapes[k]: [float(v) for v in row] for k, row in sorted(adaptation.directions.items())}}
-    folder.mkdir(parents=True, exist_ok=True)
-    path = calibration_file(folder, name)
-    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(data, f)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomic(calibration_file(folder, name), data, indent=None)
 
 
 def _numbers(value, count: int) -> np.ndarray | None:

@@ -138,20 +138,26 @@ def _numpy_program(graph, inits: dict[str, np.ndarray]) -> Callable[[np.ndarray]
     return run
 
 
-def load_onnx_mapper(path: str | Path, backend: str = "auto") -> MapperFile:
-    """Load an ONNX mapper and check its metadata and shapes; MapperFileError on any mismatch."""
+def read_onnx(path: str) -> tuple:
+    """(ONNX model, the file's bytes), read bounded; MapperFileError naming the file and what is wrong."""
     import onnx
 
-    path = str(path)
     try:
-        model = onnx.load_from_string(read_limited(path, MAX_MAPPER_BYTES, "mapper file"))
+        raw = read_limited(path, MAX_MAPPER_BYTES, "mapper file")
     except FileNotFoundError:
         raise MapperFileError(f"{path}: no such file") from None
     except OSError as exc:
         raise MapperFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        return onnx.load_from_string(raw), raw
     except Exception as exc:  # onnx raises DecodeError and friends for a corrupt file
         raise MapperFileError(f"{path}: not a readable ONNX model ({type(exc).__name__})") from None
-    return mapper_from_model(model, path, backend)
+
+
+def load_onnx_mapper(path: str | Path, backend: str = "auto") -> MapperFile:
+    """Load an ONNX mapper and check its metadata and shapes; MapperFileError on any mismatch."""
+    path = str(path)
+    return mapper_from_model(read_onnx(path)[0], path, backend)
 
 
 def embed_external_data(model, path: str) -> None:
