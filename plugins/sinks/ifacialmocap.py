@@ -22,6 +22,8 @@ import numpy as np
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
 from facegraph.engine.ports import WEIGHTS
 
+from facegraph.plugins.net.udp_peer import TargetRefused, UdpPeer, describe
+
 from .head import usable_gaze, usable_pose
 from .livelink import SHAPES, UDP_NAMES
 
@@ -123,7 +125,11 @@ class IFacialMocapSink(Sink):
     Receivers (VSeeFace, VMagicMirror, Warudo, VNyan, vpuppr) are told the "iPhone's" IP address:
     facegraph's machine. Each request (the app's text) makes the sender stream to the requester's
     address at `reply_port` (49983, the app's; 0 = the request's source port); a new request from
-    the same address (a restarted receiver) replaces the old one, at most 8 receivers. Values
+    the same address (a restarted receiver) replaces the old one, at most 8 receivers; newcomers
+    never evict one. `allow` limits who may ask (networks such as 192.168.1.0/24). Each receiver
+    gets its own connected socket, so a receiver whose port closes (the host answers "port
+    unreachable") is dropped until it asks again: a forged request naming a machine that does not
+    run a receiver costs that machine one frame, not an endless stream. Values
     are the ARKit names matched case-insensitively, as 0-100 integers (missing ones 0); the head
     and eye angles in degrees from the pose and gaze. No face, or a NaN: nothing is sent (what
     the app does when it loses the face). At most `rate` frames/s (0 = every frame). Non-blocking:
@@ -137,6 +143,8 @@ class IFacialMocapSink(Sink):
         bind=Field(str, "127.0.0.1", "address to listen on; 0.0.0.0 for receivers on other machines"),
         reply_port=Field(int, PORT, "port of the requester to stream to (the app's 49983); 0 = the request's "
                                     "source port", min=0, max=65535),
+        allow=Field(list, [], "hosts or networks that may ask for the stream (e.g. 192.168.1.0/24); "
+                             "[] = any host that can reach `bind`", items=str),
         rate=Field(float, 60.0, "most frames per second sent (the app sends 60); 0 = every frame", min=0),
         head=Field(bool, True, "=head# from the pose (pitch, yaw, roll in degrees, position in m); false = zeros"),
         eyes=Field(bool, True, "rightEye#/leftEye# from the gaze (pitch, yaw, 0 in degrees); false = zeros"),
@@ -149,6 +157,12 @@ class IFacialMocapSink(Sink):
         except ValueError:
             raise ConfigError("bind", f"expected an IP address such as 127.0.0.1 or 0.0.0.0, "
                                       f"found {config.bind!r}") from None
+        for entry in config.allow:
+            try:
+                ipaddress.ip_network(entry, strict=False)
+            except ValueError:
+                raise ConfigError("allow", f"expected hosts or networks such as 192.168.1.20 or 192.168.1.0/24, "
+                                           f"found {entry!r}") from None
 
     def open(self, ctx):
         super().open(ctx)
@@ -162,13 +176,15 @@ class IFacialMocapSink(Sink):
             raise NodeError(f"config 'port': cannot listen on {cfg.bind}:{cfg.port}: {exc.strerror}") from None
         self.sock.setblocking(False)
         self.address = self.sock.getsockname()
-        if not ipaddress.ip_address(cfg.bind).is_loopback:
+        self.allowed = [ipaddress.ip_network(entry, strict=False) for entry in cfg.allow]
+        if not ipaddress.ip_address(cfg.bind).is_loopback and not self.allowed:
             log.warning("sink '%s': listening on %s:%d: any machine that can reach it may request the face "
-                        "stream", self.id, cfg.bind, self.address[1])
+                        "stream (set allow: to name the receivers' hosts)", self.id, cfg.bind, self.address[1])
         self.encoder = IFacialMocapEncoder(cfg.head, cfg.eyes)
-        self.clients: dict[str, tuple[tuple, str]] = {}   # host -> (address, separator)
-        self.sent = self.dropped = self.skipped = self.ignored = 0
-        self._logged_bad = self._logged_tcp = self._logged_self = self._logged_full = False
+        self.clients: dict[str, tuple[UdpPeer, str]] = {}   # host -> (its connected socket, separator)
+        self.sent = self.dropped = self.skipped = self.ignored = self.refused = 0
+        self._logged_bad = self._logged_tcp = self._logged_self = self._logged_full = self._logged_stranger = False
+        self._logged_route = False
         self._warned: set[tuple[str, ...]] = set()
         self._last_t: float | None = None
 
@@ -182,6 +198,13 @@ class IFacialMocapSink(Sink):
             except OSError:   # e.g. ICMP port unreachable reported on Windows; nothing to read
                 return
             kind = parse_request(data)
+            if kind in ("-", "&") and not self.may_ask(peer[0]):
+                self.ignored += 1
+                if not self._logged_stranger:
+                    self._logged_stranger = True
+                    log.warning("sink '%s': ignoring a request from %s, which `allow` does not name (further "
+                                "ones are ignored silently)", self.id, peer[0])
+                continue
             if kind in ("-", "&"):
                 host = peer[0]
                 target = (host, self.config.reply_port or peer[1], *peer[2:])
@@ -205,9 +228,21 @@ class IFacialMocapSink(Sink):
                             log.warning("sink '%s': already streaming to %d receivers; ignoring %s (and further "
                                         "newcomers, silently)", self.id, MAX_CLIENTS, host)
                         continue
-                    log.info("sink '%s': streaming to %s:%d (%s)", self.id, host, target[1],
+                    log.info("sink '%s': streaming to %s (%s)", self.id, describe(target),
                              "v2 name&value" if kind == "&" else "name-value")
-                self.clients[host] = (target, kind)
+                current = self.clients.get(host)
+                if current is not None and current[0].address == target:
+                    self.clients[host] = (current[0], kind)   # the same receiver asking again
+                    continue
+                self._forget(host)
+                try:
+                    self.clients[host] = (UdpPeer(self.sock.family, target), kind)
+                except NodeError as exc:   # e.g. no route to the requester's address
+                    self.ignored += 1
+                    if not self._logged_route:
+                        self._logged_route = True
+                        log.warning("sink '%s': ignoring a request from %s: %s (further ones silently)",
+                                    self.id, host, exc)
                 continue
             self.ignored += 1
             if kind == "tcp":
@@ -220,6 +255,21 @@ class IFacialMocapSink(Sink):
                 log.warning("sink '%s': ignoring a malformed request from %s:%d (%r); expected %r "
                             "(further ones are ignored silently)", self.id, peer[0], peer[1], data[:60], REQUEST)
 
+    def may_ask(self, host: str) -> bool:
+        """Whether `allow` lets `host` request the stream (an empty list lets anyone)."""
+        if not self.allowed:
+            return True
+        address = ipaddress.ip_address(host.split("%")[0])
+        if address.version == 6 and address.ipv4_mapped:
+            address = address.ipv4_mapped
+        return any(address in network for network in self.allowed)
+
+    def _forget(self, host: str) -> None:
+        client = self.clients.pop(host, None)
+        if client is not None:
+            self.refused += client[0].refused
+            client[0].close()
+
     def process(self, packets):
         self.poll_requests()
         packet = packets["weights"]
@@ -231,14 +281,19 @@ class IFacialMocapSink(Sink):
             return
         weights = packet.value
         texts: dict[str, bytes] = {}
-        for target, separator in list(self.clients.values()):
+        for host, (client, separator) in list(self.clients.items()):
             if separator not in texts:
                 text = self.encoder.text(weights, separator)
                 if text is None:
                     return
                 texts[separator] = text.encode("ascii")
             try:
-                self.sock.sendto(texts[separator], target)
+                client.send(texts[separator])
+            except TargetRefused:
+                # its port is closed (the receiver quit, or the request was forged): stop until it asks again
+                log.info("sink '%s': stopped streaming to %s: nothing listens there any more (it gets the "
+                         "stream again when it asks)", self.id, describe(client.address))
+                self._forget(host)
             except OSError as exc:   # BlockingIOError: buffer full; unreachable: drop, keep going
                 self.dropped += 1
                 self.ctx.count_error(exc, packet.seq)
@@ -252,6 +307,10 @@ class IFacialMocapSink(Sink):
     def close(self):
         sock = getattr(self, "sock", None)
         if sock is not None:
+            receivers = len(self.clients)
+            for host in list(self.clients):
+                self._forget(host)
             sock.close()
-            log.info("sink '%s': sent %d frames to %d receivers (%d dropped, %d over the rate, %d bad requests)",
-                     self.id, self.sent, len(self.clients), self.dropped, self.skipped, self.ignored)
+            log.info("sink '%s': sent %d frames to %d receivers (%d dropped, %d refused, %d over the rate, "
+                     "%d requests ignored)", self.id, self.sent, receivers, self.dropped, self.refused,
+                     self.skipped, self.ignored)

@@ -19,8 +19,10 @@ from datetime import datetime
 
 import numpy as np
 
-from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
+from facegraph.engine import ConfigError, Field, Input, Schema, Sink
 from facegraph.engine.ports import WEIGHTS
+
+from facegraph.plugins.net.udp_peer import UdpPeer, describe
 
 from .csv import ANGLES_AT, LIVE_LINK_FACE_COLUMNS
 from .head import live_link_angles, usable_gaze, usable_pose
@@ -123,7 +125,8 @@ class LiveLinkSink(Sink):
     left out (one warning). Head and eye angles come from the weights' pose and gaze in radians
     with the Live Link Face CSV's signs (plugins/sinks/head.py live_link_angles). No face, a NaN
     value, pose or gaze: the datagram ends after the frame time (Live Link's "no values").
-    The socket never blocks: a full send buffer or an unreachable host drops the frame (counted).
+    The socket never blocks: a full send buffer, an unreachable host or a refusal (nothing listens
+    on the port: the host's ICMP answer) drops the frame (counted).
     """
 
     type_name = "sink.livelink"
@@ -149,13 +152,8 @@ class LiveLinkSink(Sink):
     def open(self, ctx):
         super().open(ctx)
         cfg = self.config
-        try:
-            family, _, _, _, address = socket.getaddrinfo(cfg.host, cfg.port, type=socket.SOCK_DGRAM)[0]
-        except socket.gaierror as exc:
-            raise NodeError(f"config 'host': cannot resolve {cfg.host!r}: {exc.strerror}") from None
-        self.address = address
-        self.sock = socket.socket(family, socket.SOCK_DGRAM)
-        self.sock.setblocking(False)
+        self.peer = UdpPeer.to(cfg.host, cfg.port)
+        self.address = self.peer.address
         self.device_id = cfg.device_id or default_device_id()
         self.encoder = LiveLinkEncoder(self.device_id, cfg.subject, cfg.rate)
         self.sent = self.dropped = 0
@@ -180,15 +178,16 @@ class LiveLinkSink(Sink):
         packet = packets["weights"]
         gram = self.datagram(packet.value, packet.t)
         try:
-            self.sock.sendto(gram, self.address)
-        except OSError:   # BlockingIOError (buffer full), unreachable: drop this frame, keep going
+            self.peer.send(gram)
+        except OSError:   # TargetRefused, BlockingIOError (buffer full), unreachable: drop this frame, keep going
             self.dropped += 1
             raise
         self.sent += 1
 
     def close(self):
-        sock = getattr(self, "sock", None)
-        if sock is not None:
-            sock.close()
-            log.info("sink '%s': sent %d frames to %s:%s (%d dropped)", self.id, self.sent,
-                     *self.address[:2], self.dropped)
+        peer = getattr(self, "peer", None)
+        if peer is not None:
+            peer.close()
+            refused = f", {peer.refused} refused: nothing was listening" if peer.refused else ""
+            log.info("sink '%s': sent %d frames to %s (%d dropped%s)", self.id, self.sent,
+                     describe(self.address), self.dropped, refused)

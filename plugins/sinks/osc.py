@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import re
-import socket
 import struct
 
 import numpy as np
@@ -12,8 +11,10 @@ from pythonosc.parsing import osc_types
 from pythonosc.osc_bundle_builder import IMMEDIATELY
 from pythonosc.osc_message_builder import OscMessageBuilder
 
-from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
+from facegraph.engine import ConfigError, Field, Input, Schema, Sink
 from facegraph.engine.ports import WEIGHTS
+
+from facegraph.plugins.net.udp_peer import UdpPeer, describe
 
 from .head import eye_rotation, fraction, quaternion_xyzw, to_unity, usable_gaze, usable_pose
 
@@ -130,7 +131,8 @@ class OscSink(Sink):
     `{prefix}` message with every value in the upstream order, plus `{prefix}/headYaw`,
     headPitch, headRoll, leftEyeYaw, ... in degrees when known. Names go out in `name_case`.
     `bundle: false` sends each message as its own datagram; `max_datagram` splits bundles
-    (Apply stays last). A refused or unreachable target is a counted error, never fatal.
+    (Apply stays last). A refused target (nothing listens: the host's ICMP answer, seen through a
+    connected socket) or an unreachable one is a counted error, never fatal.
     """
 
     type_name = "sink.osc"
@@ -166,12 +168,8 @@ class OscSink(Sink):
         super().open(ctx)
         cfg = self.config
         port = cfg.port or DEFAULT_PORTS[cfg.protocol]
-        try:
-            family, _, _, _, address = socket.getaddrinfo(cfg.host, port, type=socket.SOCK_DGRAM)[0]
-        except socket.gaierror as exc:
-            raise NodeError(f"config 'host': cannot resolve {cfg.host!r}: {exc.strerror}") from None
-        self.address = address
-        self.sock = socket.socket(family, socket.SOCK_DGRAM)
+        self.peer = UdpPeer.to(cfg.host, port, blocking=True)
+        self.address = self.peer.address
         self.encoder = FrameEncoder(cfg.protocol, cfg.prefix, cfg.single, cfg.name_case)
         self.sent = 0
         self._t0: float | None = None
@@ -222,11 +220,12 @@ class OscSink(Sink):
     def process(self, packets):
         packet = packets["weights"]
         for datagram in self.datagrams(packet.value, packet.t):
-            self.sock.sendto(datagram, self.address)  # OSError (refused, unreachable) -> counted error
+            self.peer.send(datagram)  # OSError (TargetRefused, unreachable) -> counted error, frame lost
         self.sent += 1
 
     def close(self):
-        sock = getattr(self, "sock", None)
-        if sock is not None:
-            sock.close()
-            log.info("sink '%s': sent %d frames to %s:%s", self.id, self.sent, *self.address[:2])
+        peer = getattr(self, "peer", None)
+        if peer is not None:
+            peer.close()
+            refused = f" ({peer.refused} refused: nothing was listening)" if peer.refused else ""
+            log.info("sink '%s': sent %d frames to %s%s", self.id, self.sent, describe(self.address), refused)

@@ -157,7 +157,8 @@ def test_malformed_requests_are_logged_once_and_ignored(caplog):
     assert result.stats.nodes["imc"].errors == 0
 
 
-def test_a_restarted_receiver_gets_the_stream_again(phone_port):
+def test_a_restarted_receiver_gets_the_stream_again(phone_port, caplog):
+    caplog.set_level(logging.INFO, logger="facegraph")
     receiver = FakeReceiver(phone_port)
     running = live_graph(port=phone_port, reply_port=receiver.port)
     try:
@@ -165,8 +166,8 @@ def test_a_restarted_receiver_gets_the_stream_again(phone_port):
         receiver.request()
         receiver.frames(3)
         port = receiver.port
-        receiver.close()                                            # the app quits: sends now go nowhere
-        time.sleep(0.3)
+        receiver.close()                                            # the app quits: its host refuses the stream
+        running.wait_for(lambda: f"stopped streaming to 127.0.0.1:{port}" in caplog.text, timeout=5)
         receiver = FakeReceiver(phone_port, port)                   # and starts again on its port
         receiver.request()
         frames = receiver.frames(5)
@@ -200,8 +201,35 @@ def test_rate_limits_the_frames_sent():
     assert seen > 100 and 10 <= got <= 240 / 4 + 1                  # at most 30 of every 120 stamps
 
 
+def test_a_forged_request_naming_a_closed_port_costs_a_frame_not_a_stream(phone_port, caplog):
+    # What a spoofed request does: it names a machine (here: a port) where no receiver runs.
+    caplog.set_level(logging.INFO, logger="facegraph")
+    victim = free_port()                                            # nothing listens there
+    asker = FakeReceiver(phone_port)
+    running = live_graph(port=phone_port, reply_port=victim)
+    try:
+        running.wait_for(lambda: len(running.packets) >= 3)
+        asker.request()
+        running.wait_for(lambda: f"stopped streaming to 127.0.0.1:{victim}" in caplog.text, timeout=5)
+        streamed = len(running.packets)
+        running.wait_for(lambda: len(running.packets) >= streamed + 30)   # half a second more of frames
+    finally:
+        result = running.stop()
+        asker.close()
+    (summary,) = [r.getMessage() for r in caplog.records if "frames to" in r.getMessage()]
+    sent = int(re.search(r"sent (\d+) frames", summary).group(1))
+    assert sent <= 3 and "1 refused" in summary and result.exit_code == 0, summary
+
+
+@pytest.mark.parametrize("allow, streamed", [(["10.0.0.0/8", "192.168.1.20"], False), (["127.0.0.0/8"], True)])
+def test_allow_names_who_may_ask(caplog, allow, streamed):
+    frames, result = stream(w(), expect=3 if streamed else 0, allow=allow)
+    assert result.exit_code == 0 and len(frames) == (3 if streamed else 0)
+    assert ("`allow` does not name" in caplog.text) != streamed
+
+
 @pytest.mark.parametrize("config, field", [({"bind": "localhost:1"}, "bind"), ({"port": 0}, "port"),
-                                           ({"rate": -1}, "rate")])
+                                           ({"rate": -1}, "rate"), ({"allow": ["the office"]}, "allow")])
 def test_config_errors_are_one_line(config, field):
     spec = {"version": 1, "nodes": [
         source("src", [], "Weights"),

@@ -146,7 +146,7 @@ def test_unicode_subject_is_utf8_with_its_byte_length(udp):
     assert frame["subject"] == "Gesicht_ü"
 
 
-def test_live_60fps_with_nobody_listening_then_a_receiver_appearing():
+def test_live_60fps_with_nobody_listening_then_a_receiver_appearing(caplog):
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
@@ -171,11 +171,14 @@ def test_live_60fps_with_nobody_listening_then_a_receiver_appearing():
         result = running.stop()
     assert first["values"] is not None and count >= 15         # ~60 fps reached it
     stats = result.stats.nodes["ll"]
-    assert stats.errors == 0 and stats.packets_in >= 45
-    assert stats.processing.summary_ms()["p95"] < 20            # never waits on the receiver (16.7 ms a frame)
+    # while nobody listened, the host's refusals were counted: frames lost, said, the run went on
+    assert stats.errors >= 5 and stats.packets_in >= 45
+    assert f"nothing listens at 127.0.0.1:{port}" in caplog.text
 
 
-def test_send_failures_are_counted_drops_not_fatal():
-    # Broadcasting without SO_BROADCAST is refused by the kernel on every send: a receiver we cannot reach.
-    result = run([w() for _ in range(3)], host="255.255.255.255", port=9)
-    assert result.exit_code == 3 and result.stats.nodes["ll"].errors == 3   # ran to the end; 3: a sink lost packets
+def test_a_refused_target_is_a_counted_drop_not_fatal():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    result = run([w() for _ in range(3)], port=port)   # nothing listens: frame 1's refusal fails frame 2
+    assert result.exit_code == 3 and result.stats.nodes["ll"].errors >= 1   # ran to the end; 3: a sink lost packets

@@ -91,18 +91,23 @@ def test_arkit_single_message_in_rig_order(receiver):
     assert got == [("/rig/shapes", tuple(float(v) for v in w.values)) for w in items]
 
 
-def test_send_failures_are_counted_not_fatal():
-    # Broadcasting without SO_BROADCAST is refused by the kernel on every send.
-    result = run_node("sink.osc", {**SHAPES_ONLY, "host": "255.255.255.255", "port": 9}, frames(3, ["a"]), input_type="Weights")
+def test_send_failures_are_counted_not_fatal(receiver):
+    # 3,000 shapes in one bundle make a datagram over UDP's 64 KB: the kernel refuses every send.
+    names = [f"shape_with_a_long_name_{i:04d}" for i in range(3000)]
+    result = run_node("sink.osc", {**SHAPES_ONLY, "port": receiver.port}, frames(3, names), input_type="Weights")
     assert result.exit_code == 3 and result.stats.nodes["node"].errors == 3   # ran to the end; 3: a sink lost packets
 
 
-def test_nobody_listening_is_not_an_error():
+def test_nobody_listening_is_a_counted_error_and_said(caplog):
+    caplog.set_level("INFO", logger="facegraph")
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     result = run_node("sink.osc", {**SHAPES_ONLY, "port": port}, frames(3, ["a"]), input_type="Weights")
-    assert result.exit_code == 0
+    # the host's "port unreachable" to frame 1 fails the send of frame 2, which is lost and counted
+    assert result.exit_code == 3 and result.stats.nodes["node"].errors >= 1
+    assert f"nothing listens at 127.0.0.1:{port}" in caplog.text
+    assert "refused: nothing was listening" in caplog.text
 
 
 def test_bad_shape_name_for_an_address_is_a_counted_error(receiver):
