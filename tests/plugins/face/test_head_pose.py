@@ -124,15 +124,17 @@ def test_unknown_name_case_is_one_line_with_the_nearest():
     assert "\n" not in str(err.value)
 
 
-def test_no_receiver_loses_nothing_and_raises_nothing():
+def test_no_receiver_is_counted_and_raises_nothing():
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))
     port = sock.getsockname()[1]
     sock.close()  # nobody listens there now
     result = run_node("sink.osc", {"port": port}, [w(pose(10), Gaze(1, 2, 3, 4)) for _ in range(50)], input_type="Weights")
     stats = result.stats.nodes["node"]
-    assert result.exit_code == 0 and stats.packets_in == 50 and not any(stats.input_drops.values())
-    assert stats.errors == 0   # an unconnected UDP socket: a missing receiver is no error on our side
+    assert stats.packets_in == 50 and not any(stats.input_drops.values())
+    # the host's "port unreachable" comes back as the next send's error: those frames are lost and
+    # counted (exit 3 offline), the rest go out, nothing is raised
+    assert result.exit_code == 3 and 1 <= stats.errors < 50
 
 
 def test_arkit_layout_sends_head_and_eye_degrees():
