@@ -1,6 +1,8 @@
 """Engine throughput and per-hop latency versus a bare queue.Queue thread chain, as JSON.
 
-Throughput: N packets from source.sine (fps 0) through K util.delay(0) nodes into sink.null.
+Throughput: N packets from source.sine (fps 0) through K util.delay(0) nodes into sink.null,
+with the runtime's operator chaining (the default: the delays and the sink run on the first
+delay's thread) and without it (`chain: false`, a thread per node).
 Latency: the same chain paced at a fixed rate, so queues stay short; per-hop latency is the
 sink's end-to-end latency divided by the K+1 hops. The reference is the same chain built
 from plain threads joined by queue.Queue, measured in the same run.
@@ -24,18 +26,18 @@ from facegraph.engine.values import Weights
 NAMES = ("a", "b", "c")
 
 
-def chain_spec(hops: int, count: int, fps: float, mode: str) -> dict:
+def chain_spec(hops: int, count: int, fps: float, mode: str, chain: bool = True) -> dict:
     nodes = [{"id": "src", "type": "source.sine", "config": {"fps": fps, "count": count}}]
     previous = "src.weights"
     for i in range(hops):
         nodes.append({"id": f"n{i}", "type": "util.delay", "inputs": {"in": previous}})
         previous = f"n{i}.out"
     nodes.append({"id": "sink", "type": "sink.null", "inputs": {"in": previous}})
-    return {"version": 1, "mode": mode, "nodes": nodes}
+    return {"version": 1, "mode": mode, "chain": chain, "nodes": nodes}
 
 
-def run_engine(hops: int, count: int, fps: float, mode: str) -> dict:
-    graph = build_graph(chain_spec(hops, count, fps, mode))
+def run_engine(hops: int, count: int, fps: float, mode: str, chain: bool = True) -> dict:
+    graph = build_graph(chain_spec(hops, count, fps, mode, chain))
     result = graph.run()
     sink = result.stats.nodes["sink"]
     e2e = sink.end_to_end.samples() * 1e6
@@ -103,13 +105,14 @@ def main() -> None:
         row = {"hops": hops, "bare": {"packets_per_s": bare_tp["packets_per_s"],
                                       "hop_us_median": bare_lat["hop_us_median"],
                                       "hop_us_p95": bare_lat["hop_us_p95"]}}
-        for mode in ("offline", "live"):
-            tp = run_engine(hops, args.packets, 0, mode)
-            lat = run_engine(hops, latency_count, args.rate, mode)
+        for mode, chain in (("offline", True), ("offline_unchained", False), ("live", True)):
+            graph_mode = "live" if mode == "live" else "offline"
+            tp = run_engine(hops, args.packets, 0, graph_mode, chain)
+            lat = run_engine(hops, latency_count, args.rate, graph_mode, chain)
             row[mode] = {"hop_us_median": lat["hop_us_median"], "hop_us_p95": lat["hop_us_p95"],
                          "paced_dropped": lat["dropped"], "flood_received": tp["received"],
                          "flood_dropped": tp["dropped"]}
-            if mode == "offline":  # live drops most of a flood by design: its rate is no comparison
+            if graph_mode == "offline":  # live drops most of a flood by design: its rate is no comparison
                 row[mode] |= {"packets_per_s": tp["packets_per_s"],
                               "time_vs_bare": round(bare_tp["packets_per_s"] / tp["packets_per_s"], 3)}
         results.append(row)

@@ -106,6 +106,9 @@ class Node:
     inputs: ClassVar[Mapping[str, Input]] = {}
     outputs: ClassVar[Mapping[str, Output]] = {}
     config_schema: ClassVar[Schema] = Schema()
+    # Cheap (well under a millisecond a packet) and never blocking: with one input, the runtime may run
+    # it on the thread of the node before it instead of a thread of its own (docs/graphs.md "Threads").
+    chainable: ClassVar[bool] = False
 
     def __init__(self, node_id: str, config: SimpleNamespace):
         self.id = node_id

@@ -76,6 +76,23 @@ class _NodeRunner:
         if isinstance(node, Source):
             self.timers.refuse = "a source has no timers: pace produce() with ctx.pacer(fps) or ctx.sleep_until(t)"
         self.single_output = next(iter(self.outputs)) if len(self.outputs) == 1 else None
+        self.head: _NodeRunner | None = None            # chained: the runner whose thread runs this node
+        self.chained: dict[str, list[_NodeRunner]] = {}  # output port -> the chained runners it feeds
+        self.failed = False
+
+    def members(self) -> list["_NodeRunner"]:
+        """This runner and every runner chained after it, upstream first."""
+        out = [self]
+        for runners in self.chained.values():
+            for runner in runners:
+                out += runner.members()
+        return out
+
+    def chain_onto(self, head: "_NodeRunner") -> None:
+        """Run on `head`'s thread from now on: its emits, timers and error checks see that thread."""
+        self.head = head
+        self.thread = head.thread
+        self.timers.owner = head.thread
 
     def emit(self, port: str, packet: Packet) -> None:
         """Queue a packet for `port`; sent by the next flush (end of the current batch or timer).
@@ -93,13 +110,30 @@ class _NodeRunner:
         raise RuntimeError(message)
 
     def flush(self) -> None:
-        """Send the pending packets; each list is cleared in place (the run loop holds a reference)."""
+        """Send the pending packets; each list is cleared in place (the run loop holds a reference).
+        Chained runners get them at once, on this thread."""
         for port, packets in self.pending.items():
             if packets:
                 for edge in self.outputs[port]:
                     edge.put_many(packets)
                 self.stats.packets_out += len(packets)
+                for runner in self.chained.get(port, ()):
+                    runner.deliver(packets)
                 packets.clear()
+
+    def deliver(self, packets: list[Packet]) -> None:
+        """Chained: process `packets` (from the node before) here and now, as this node's own loop would."""
+        if self.failed:
+            self.inbox.joined[0].dropped += len(packets)
+            return
+        port = self.inbox.joined[0].port
+        self.stats.packets_in += len(packets)
+        try:
+            self._process_sets([{port: packet} for packet in packets])
+            self.flush()
+        except (FatalNodeError, NodeError) as exc:
+            self.failed = True
+            self._fail(f"node '{self.node.id}' ({self.stats.type_name}): {exc}")
 
     def _fire_timers(self) -> None:
         """Run the due timers on this thread: an error in one is counted like one from process()."""
@@ -111,15 +145,37 @@ class _NodeRunner:
             self.count_error(exc)
         self.flush()
 
+    def _fire_member_timers(self, members: list["_NodeRunner"]) -> None:
+        """The due timers of this runner and of those chained after it (a chained node's fail alone)."""
+        for runner in members:
+            if not runner.timers:
+                continue
+            if runner is self:
+                self._fire_timers()
+            elif not runner.failed:
+                try:
+                    runner._fire_timers()
+                except (FatalNodeError, NodeError) as exc:
+                    runner.failed = True
+                    runner._fail(f"node '{runner.node.id}' ({runner.stats.type_name}): {exc}")
+
+    @staticmethod
+    def _next_due(members: list["_NodeRunner"]) -> float | None:
+        dues = [due for due in (r.timers.next_due() for r in members if r.timers) if due is not None]
+        return min(dues) if dues else None
+
     def _drain_timers(self) -> None:
-        """The inputs ended: keep firing the pending `after` timers until none is left or the graph stops."""
-        timers, stop = self.timers, self.runtime.stop_event
-        timers.drop_periodic()
+        """The inputs ended: keep firing the pending `after` timers (this node's, then the chained ones')
+        until none is left or the graph stops."""
+        stop = self.runtime.stop_event
+        members = self.members()
+        for runner in members:
+            runner.timers.drop_periodic()
         while not stop.is_set():
-            due = timers.next_due()
+            due = self._next_due(members)
             if due is None or stop.wait(max(0.0, due - time.monotonic())):
                 return
-            self._fire_timers()
+            self._fire_member_timers(members)
 
     def _main(self) -> None:
         try:
@@ -133,15 +189,20 @@ class _NodeRunner:
             log.debug("node %s crashed", self.node.id, exc_info=True)
             self._fail(f"node '{self.node.id}' ({self.stats.type_name}) crashed: {type(exc).__name__}: {exc}")
         finally:
-            try:
-                self.node.close()
-            except (FatalNodeError, NodeError) as exc:   # e.g. a take's last rows did not reach the disk
-                self.runtime.fatal(f"node '{self.node.id}' ({self.stats.type_name}): {exc}")
-            except Exception as exc:
-                log.error("node '%s': close failed: %s: %s", self.node.id, type(exc).__name__, exc)
-            for edges in self.outputs.values():
-                for edge in edges:
-                    edge.finish()
+            for runner in self.members():   # upstream first: a chained node ends after the one feeding it
+                runner._end()
+
+    def _end(self) -> None:
+        """Close the node and tell everything downstream that no more packets come."""
+        try:
+            self.node.close()
+        except (FatalNodeError, NodeError) as exc:   # e.g. a take's last rows did not reach the disk
+            self.runtime.fatal(f"node '{self.node.id}' ({self.stats.type_name}): {exc}")
+        except Exception as exc:
+            log.error("node '%s': close failed: %s: %s", self.node.id, type(exc).__name__, exc)
+        for edges in self.outputs.values():
+            for edge in edges:
+                edge.finish()
 
     def _fail(self, message: str) -> None:
         """Stop the graph for a fatal error here: what this node already made still drains
@@ -187,54 +248,62 @@ class _NodeRunner:
                 close()
 
     def _run_node(self) -> None:
+        stats, inbox = self.stats, self.inbox
+        clock = time.monotonic
+        members = self.members()
+        chained = len(members) > 1
+        timers = self.timers
+        while True:
+            wait = None
+            due = self._next_due(members) if chained else (timers.next_due() if timers else None)
+            if due is not None:
+                wait = max(0.0, due - clock())
+            batch = inbox.next_sets(timeout=wait)
+            if batch is None:
+                self._drain_timers()
+                return
+            if due is not None or timers or chained:
+                self._fire_member_timers(members)
+            stats.packets_in += len(batch)
+            self._process_sets(batch)
+            self.flush()
+
+    def _process_sets(self, batch: list[dict[str, Packet]]) -> None:
+        """process() each joined set in order, timing it; results go to `pending` (sent by flush)."""
         # The per-packet path is kept flat (locals, no helper calls): it bounds throughput.
-        stats, inbox, process = self.stats, self.inbox, self.node.process
+        stats, process = self.stats, self.node.process
         clock = time.monotonic
         record = stats.processing.add
         record_e2e = stats.end_to_end.add if stats.end_to_end is not None else None
         single = self.single_output
         out = self.pending[single] if single is not None else None   # flush() clears it in place
-        timers = self.timers
-        while True:
-            wait = None
-            if timers:
-                due = timers.next_due()
-                wait = None if due is None else max(0.0, due - clock())
-            batch = inbox.next_sets(timeout=wait)
-            if batch is None:
-                self._drain_timers()
-                return
-            if timers:
-                self._fire_timers()
-            stats.packets_in += len(batch)
-            for packets in batch:
-                start = clock()
-                try:
-                    result = process(packets)
-                except (FatalNodeError, NodeError):
-                    raise
-                except Exception as exc:
-                    self._count_error(exc, packets)
-                    continue
-                end = clock()
-                record(end - start)
-                if record_e2e is not None:
-                    # only capture times: a media or animation clock would give nonsense (-2851 ms)
-                    captured = [p.t for p in packets.values() if p.captured]
-                    if captured:
-                        record_e2e(end - min(captured))
-                if result is None:
-                    continue
-                first = next(iter(packets.values()))
-                if out is not None:
-                    out.append(first.derive(result))
-                elif isinstance(result, dict):
-                    for port, value in result.items():
-                        self.pending[port].append(first.derive(value))
-                else:
-                    raise FatalNodeError(f"process() returned {type(result).__name__}; a node with "
-                                         f"{len(self.outputs)} outputs must return {{port: value}}")
-            self.flush()
+        for packets in batch:
+            start = clock()
+            try:
+                result = process(packets)
+            except (FatalNodeError, NodeError):
+                raise
+            except Exception as exc:
+                self._count_error(exc, packets)
+                continue
+            end = clock()
+            record(end - start)
+            if record_e2e is not None:
+                # only capture times: a media or animation clock would give nonsense (-2851 ms)
+                captured = [p.t for p in packets.values() if p.captured]
+                if captured:
+                    record_e2e(end - min(captured))
+            if result is None:
+                continue
+            first = next(iter(packets.values()))
+            if out is not None:
+                out.append(first.derive(result))
+            elif isinstance(result, dict):
+                for port, value in result.items():
+                    self.pending[port].append(first.derive(value))
+            else:
+                raise FatalNodeError(f"process() returned {type(result).__name__}; a node with "
+                                     f"{len(self.outputs)} outputs must return {{port: value}}")
 
     def count_error(self, exc: BaseException, seq: int | None = None) -> None:
         """An error the node handled itself (ctx.count_error): counted and logged like one from process()."""
@@ -274,6 +343,28 @@ class Runtime:
                                               declared.capacity, upstream.block_capacity if upstream else None)
                 edge = self.runners[nid].inbox.add_edge(port, policy, capacity, side=declared.side)
                 self.runners[wire.node].outputs[wire.output].append(edge)
+        if graph.spec.chain:
+            self._chain()
+
+    def _chain(self) -> None:
+        """Operator chaining (as Flink does): a chainable node with one input, fed by a node that is not
+        a source, runs on that node's thread; the hop (a queue, a wake-up, a thread switch) goes away.
+        Stats, errors and drops stay per node; `chain: false` in the graph keeps a thread per node."""
+        feeder = {id(edge): (runner, port) for runner in self.runners.values()
+                  for port, edges in runner.outputs.items() for edge in edges}
+        for nid in self.graph.order:   # upstream first, so a chain grows node by node
+            runner = self.runners[nid]
+            inbox = runner.inbox
+            if not getattr(runner.node, "chainable", False) or len(inbox.edges) != 1 or inbox.sides:
+                continue
+            edge = inbox.edges[0]
+            upstream, port = feeder[id(edge)]
+            head = upstream.head or upstream
+            if isinstance(head.node, Source):   # a source's loop paces frames and runs no timers
+                continue
+            upstream.outputs[port].remove(edge)
+            upstream.chained.setdefault(port, []).append(runner)
+            runner.chain_onto(head)
 
     # --- control ----------------------------------------------------------------------
     def request_stop(self, exit_code: int | None = None) -> None:
@@ -335,7 +426,8 @@ class Runtime:
             log.addFilter(shown.filter)
         try:
             for runner in self.runners.values():
-                runner.thread.start()
+                if runner.head is None:   # a chained runner runs on its head's thread
+                    runner.thread.start()
             self._wait(shown.tick if shown is not None else None)
         finally:
             for signum, handler in previous.items():
@@ -355,7 +447,7 @@ class Runtime:
         return RunResult(self.exit_code, stats, self.fatal_message)
 
     def _wait(self, tick=None) -> None:
-        threads = [r.thread for r in self.runners.values()]
+        threads = [r.thread for r in self.runners.values() if r.head is None]
         aborted = False
         while any(t.is_alive() for t in threads):
             for t in threads:
@@ -370,7 +462,7 @@ class Runtime:
                 self._abort()
                 aborted = True
             if waited > self.drain_timeout + 0.4:
-                stuck = ", ".join(r.node.id for r in self.runners.values() if r.thread.is_alive())
+                stuck = ", ".join(r.node.id for r in self.runners.values() if r.head is None and r.thread.is_alive())
                 log.warning("leaving nodes still busy at exit: %s", stuck)
                 return
 

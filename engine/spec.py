@@ -15,7 +15,7 @@ from .yaml_text import load_yaml, scalar
 
 MODES = ("live", "offline")
 POLICIES = ("latest", "block")
-GRAPH_KEYS = ("version", "mode", "nodes", "description")
+GRAPH_KEYS = ("version", "mode", "nodes", "description", "chain")
 NODE_KEYS = ("id", "type", "config", "inputs", "on_error", "description")
 INPUT_KEYS = ("from", "policy", "capacity")
 ON_ERROR = ("continue", "stop")
@@ -46,6 +46,7 @@ class GraphSpec:
     nodes: list[NodeSpec]
     mode: str = "offline"
     file: str | None = None
+    chain: bool = True   # cheap nodes run on the thread of the node before them (docs/graphs.md "Threads")
 
     _index: dict | None = field(default=None, init=False, repr=False, compare=False)
 
@@ -100,6 +101,9 @@ def spec_from_dict(doc: Any, file: str = "<graph>") -> GraphSpec:
     if mode not in MODES:
         errors.append(GraphError(f"'mode': expected live or offline, found {mode!r}"
                                  + did_you_mean(str(mode), MODES), file=file))
+    chain = doc.get("chain", True)
+    if not isinstance(chain, bool):
+        errors.append(GraphError(f"'chain': expected true or false, found {chain!r}", file=file))
     raw_nodes = doc.get("nodes")
     if not isinstance(raw_nodes, list) or not raw_nodes:
         errors.append(GraphError("'nodes': expected a non-empty list of nodes", file=file))
@@ -118,7 +122,7 @@ def spec_from_dict(doc: Any, file: str = "<graph>") -> GraphSpec:
         nodes.append(node)
     if errors:
         raise GraphErrors(errors) if len(errors) > 1 else errors[0]
-    return GraphSpec(nodes=nodes, mode=mode, file=file)
+    return GraphSpec(nodes=nodes, mode=mode, file=file, chain=chain)
 
 
 def _parse_node(raw: Any, index: int, file: str, errors: list[GraphError]) -> NodeSpec | None:

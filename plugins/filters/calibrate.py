@@ -81,6 +81,7 @@ class CalibrateFilter(ChannelFilter):
     """
 
     type_name = "filter.calibrate"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     config_schema = Schema(
         name=Field(str, "default", "calibration name (file <name>.json)", check=store.check_name),
         dir=Field(str, "", "calibrations folder; default: calibrations/ under the user's data dir"),

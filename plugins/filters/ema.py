@@ -18,6 +18,7 @@ class EmaFilter(SmoothingFilter):
     """
 
     type_name = "filter.ema"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     config_schema = Schema(
         alpha=Field(float, None, f"fraction of the way to each new value (0 < alpha <= 1); "
                                  f"default {DEFAULT_ALPHA} when tau is not set", min=1e-6, max=1.0),

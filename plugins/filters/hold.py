@@ -103,6 +103,7 @@ class HoldFilter(ChannelFilter):
     """
 
     type_name = "filter.hold"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     config_schema = Schema(
         hold_ms=Field(float, 500.0, "keep the last good values this long after the face is lost", min=0),
         ease_ms=Field(float, 500.0, "then ease to neutral over this long", min=0),

@@ -68,6 +68,7 @@ change sign, pitch stays; a Weights' gaze swaps eyes and its yaw changes sign.
     """
 
     type_name = "filter.mirror"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     config_schema = Schema(
         pose=Field(bool, True, "mirror the head pose (yaw, roll, x translation)"),
         pairs=Field(list, [], "extra [name, name] pairs to swap", check=_check_pairs),

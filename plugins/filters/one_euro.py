@@ -17,6 +17,7 @@ class OneEuroFilter(SmoothingFilter):
     """
 
     type_name = "filter.one_euro"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     config_schema = Schema(
         min_cutoff=Field(float, 1.0, "cutoff (Hz) when the signal is still: lower = less jitter, more lag",
                          min=1e-6),

@@ -59,6 +59,7 @@ class RemapFilter(ChannelFilter):
     """
 
     type_name = "filter.remap"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     config_schema = SHAPE_SCHEMA | Schema(
         shapes=Field(dict, {}, "name or glob -> {dead_zone, gain, offset, curve, gamma}", check=_check_shapes),
         clamp=Field(bool, True, "clamp results to [0, 1]"),

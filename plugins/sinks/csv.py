@@ -59,6 +59,7 @@ class CsvSink(Sink):
     """
 
     type_name = "sink.csv"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     inputs = {"weights": Input(WEIGHTS, "the weights to record")}
     config_schema = Schema(
         path=Field(str, doc="take file to write (its folder is created)", file="write"),

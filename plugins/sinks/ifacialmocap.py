@@ -137,6 +137,7 @@ class IFacialMocapSink(Sink):
     """
 
     type_name = "sink.ifacialmocap"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     inputs = {"weights": Input(WEIGHTS, "the weights to send (ARKit names)")}
     config_schema = Schema(
         port=Field(int, PORT, "UDP port to listen on for receivers' requests (the app's 49983)", min=1, max=65535),

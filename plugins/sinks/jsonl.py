@@ -22,6 +22,7 @@ class JsonlSink(Sink):
     """
 
     type_name = "sink.jsonl"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     inputs = {"in": Input(doc="any packet")}
     config_schema = Schema(path=Field(str, "-", "output file; '-' = standard output", file="write"),
                            overwrite=Field(bool, False, "replace an existing file (refused otherwise, as sink.csv)"))

@@ -130,6 +130,7 @@ class LiveLinkSink(Sink):
     """
 
     type_name = "sink.livelink"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     inputs = {"weights": Input(WEIGHTS, "the weights to send (ARKit names)")}
     config_schema = Schema(
         host=Field(str, "127.0.0.1", "the machine running Unreal"),

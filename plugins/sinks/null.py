@@ -7,6 +7,7 @@ class NullSink(Sink):
     """Discards every packet (its stats still count them and their latency)."""
 
     type_name = "sink.null"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     inputs = {"in": Input(doc="any packet")}
 
     def process(self, packets):

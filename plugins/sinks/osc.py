@@ -136,6 +136,7 @@ class OscSink(Sink):
     """
 
     type_name = "sink.osc"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     inputs = {"weights": Input(WEIGHTS, "the weights to send")}
     config_schema = Schema(
         host=Field(str, "127.0.0.1", "receiver host"),

@@ -25,6 +25,7 @@ class ZmqSink(Sink):
     """
 
     type_name = "sink.zmq"
+    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     inputs = {"in": Input(doc="any packet")}
     config_schema = Schema(
         endpoint=Field(str, "tcp://127.0.0.1:5555", "ZeroMQ endpoint"),

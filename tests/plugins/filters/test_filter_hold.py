@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from facegraph.engine import Packet
-from facegraph.engine.testing import Pause, open_node, run_node, stamped
+from facegraph.engine import Packet, build_graph
+from facegraph.engine.runtime import Runtime
+from facegraph.engine.testing import TESTING_TYPES, Pause, open_node, run_node, source, stamped
 from facegraph.plugins.filters.hold import HoldFilter, HoldState, is_held
 
 from tests.plugins.filter_support import NO_FACE, expression, pose, weights
@@ -133,3 +134,19 @@ def test_watchdog_emits_while_the_input_is_silent_in_a_live_graph():
 def test_offline_graphs_never_invent_frames():
     node, _ = open_node(HoldFilter, {}, "offline")
     assert node.watchdog is None and not node.ctx.timers
+
+
+def test_the_watchdog_fires_when_hold_runs_chained_on_the_node_before_it():
+    # As in the webcam graphs: hold is chained onto an upstream node's thread, whose loop runs hold's timers.
+    spec = {"version": 1, "mode": "live", "nodes": [
+        source("src", [weights({"a": 1.0}), Pause(1.0), weights({"a": 1.0})], "Weights"),
+        {"id": "head", "type": "util.delay", "config": {"ms": 0.01}, "inputs": {"in": "src.out"}},
+        {"id": "node", "type": "filter.hold", "inputs": {"in": "head.out"},
+         "config": {"hold_ms": 0, "ease_ms": 200, "return_ms": 0, "silence_ms": 100, "silence_fps": 50}},
+        {"id": "sink", "type": "testing.collect", "inputs": {"in": "node.out"}}]}
+    graph = build_graph(spec, extra_types=TESTING_TYPES)
+    runtime = Runtime(graph)
+    assert runtime.runners["node"].head is runtime.runners["head"]
+    assert runtime.run().exit_code == 0
+    synthetic = [p for p in graph.nodes["sink"].received if is_held(p.value)]
+    assert len(synthetic) >= 2 and a(synthetic[-1].value) == 0.0     # eased down to neutral while silent
