@@ -2,7 +2,9 @@
 
     python mp_worker.py outputs TASK IN.npz OUT.npz      # each key: HxWx3 BGR image (IMAGE mode)
                                                          # or NxHxWx3 sequence (VIDEO mode, fresh tracker)
-    python mp_worker.py timing TASK RAW.json [--cpus 1]  # VIDEO mode latency per frame + peak RSS, JSON
+    python mp_worker.py timing TASK RAW.json [--cpus 1] [--pace FPS]
+                                                         # VIDEO mode latency per frame + peak RSS, JSON;
+                                                         # --pace: one frame every 1/FPS s, as a camera gives them
 
 Frames arrive in OpenCV's BGR order; the BGR -> RGB copy MediaPipe needs is made before the
 clock starts. Only numpy, mediapipe, the standard library and _reference.py (numpy + stdlib) are used here.
@@ -59,15 +61,20 @@ def outputs(task: str, source: str, target: str) -> dict:
     return {"items": len(data), "mediapipe": mp.__version__}
 
 
-def timing(task: str, spec_path: str, cpus: int | None) -> dict:
+def timing(task: str, spec_path: str, cpus: int | None, pace: float = 0.0) -> dict:
     if cpus:
         os.sched_setaffinity(0, set(range(cpus)))
     spec = json.load(open(spec_path))
     h, w = spec["height"], spec["width"]
     buffer = np.empty((h, w, 3), np.uint8)
     latencies, cpu, faces = [], [], 0
+    step = 1.0 / pace if pace else 0.0
     with landmarker(task, True) as model, open(spec["path"], "rb") as file:
+        due = time.perf_counter()
         for i in range(spec["count"]):
+            if step:   # a camera's pace: the frame arrives, then the call; idle until the next one
+                due += step
+                time.sleep(max(0.0, due - time.perf_counter()))
             file.readinto(memoryview(buffer).cast("B"))
             image = to_image(buffer)
             start, start_cpu = time.perf_counter(), time.process_time()
@@ -85,4 +92,5 @@ if __name__ == "__main__":
         print(json.dumps(outputs(task, sys.argv[3], sys.argv[4])))
     else:
         cpus = int(sys.argv[sys.argv.index("--cpus") + 1]) if "--cpus" in sys.argv else None
-        print(json.dumps(timing(task, sys.argv[3], cpus)))
+        pace = float(sys.argv[sys.argv.index("--pace") + 1]) if "--pace" in sys.argv else 0.0
+        print(json.dumps(timing(task, sys.argv[3], cpus, pace)))

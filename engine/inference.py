@@ -81,12 +81,15 @@ def _quiet_first_interpreter():
 class LiteRtModel:
     """A `.tflite` model on LiteRT's interpreter (XNNPACK on CPU)."""
 
-    def __init__(self, content: bytes, threads: int = 1, label: str = "model"):
+    def __init__(self, content: bytes, threads: int = 1, label: str = "model", batch: int = 1):
         from ai_edge_litert.interpreter import Interpreter
 
         try:
             with _quiet_first_interpreter():
                 self._it = Interpreter(model_content=content, num_threads=threads if threads > 0 else None)
+                if batch > 1:   # several inputs in one call (the face mesh's two mirror readings)
+                    first = self._it.get_input_details()[0]
+                    self._it.resize_tensor_input(first["index"], [batch, *first["shape"][1:]])
                 self._it.allocate_tensors()
         except (ValueError, RuntimeError) as exc:
             raise ModelLoadError(f"{label}: not a loadable TFLite model: {exc}") from None
@@ -243,8 +246,9 @@ class OnnxModel:
 
 
 def load_model(source: str | Path | bytes, threads: int = 1, backend: str | None = None,
-               label: str | None = None) -> Model:
-    """Load a model from a path or bytes; `backend` 'litert', 'openvino' or 'onnx' (default: from the suffix)."""
+               label: str | None = None, batch: int = 1) -> Model:
+    """Load a model from a path or bytes; `backend` 'litert', 'openvino' or 'onnx' (default: from the suffix).
+    `batch` > 1 (LiteRT only) resizes the first input's leading dimension to take that many at once."""
     if isinstance(source, (str, Path)):
         path = Path(source)
         label = label or str(path)
@@ -261,7 +265,9 @@ def load_model(source: str | Path | bytes, threads: int = 1, backend: str | None
             # TFLite flatbuffers carry the identifier 'TFL3' at byte 4
             backend = "litert" if content[4:8] == b"TFL3" else "onnx"
     if backend == "litert":
-        return LiteRtModel(content, threads, label)
+        return LiteRtModel(content, threads, label, batch)
+    if batch > 1:
+        raise ValueError(f"batch {batch}: only the litert backend resizes a model's batch here")
     if backend == "openvino":
         return OpenVinoModel(content, threads, label)
     if backend == "onnx":

@@ -89,15 +89,18 @@ def backend_for(name: str, backend: str = "auto") -> str:
     return preferred if preferred != "openvino" or openvino_available() else "litert"
 
 
-def load(model: str, name: str, threads: int, backend: str = "auto") -> Model:
+def load(model: str, name: str, threads: int, backend: str = "auto", batch: int = 1) -> Model:
     """A fresh inference Model for bundle member `name` (one per node: models are not re-entrant).
 
     `threads=0` means one per core; `backend` auto, litert or openvino (see PREFERRED_BACKEND).
-    With `auto`, a model OpenVINO cannot load runs on LiteRT instead (one warning).
+    With `auto`, a model OpenVINO cannot load runs on LiteRT instead (one warning). `batch` > 1
+    (LiteRT) takes that many inputs per call.
     """
     content, label = member(model, name), f"{name} in {task_path(model)}"
     threads = threads or os.cpu_count() or 1
     chosen = backend_for(name, backend)
+    if batch > 1:
+        return load_model(content, threads=threads, backend="litert", label=label, batch=batch)
     try:
         return load_model(content, threads=threads, backend=chosen, label=label)
     except ModelLoadError as exc:

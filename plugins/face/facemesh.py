@@ -40,13 +40,17 @@ class FaceMesh:
     flipped and the two readings are averaged: about twice the model's time for a steadier reading.
     Given `flipped_model` (a second instance: a Model is not re-entrant) the flipped reading runs
     on a thread of its own while the other runs here, so the frame waits for one reading, not two;
-    `close()` ends that thread.
+    `close()` ends that thread. Given `paired_model` (the model resized to a batch of 2) both
+    readings go in one call instead: on LiteRT that is faster than two instances side by side,
+    which slow each other down (benchmarks/latency.py `mirror_ways_ms`).
     """
 
-    def __init__(self, model: Model, mirror_index: np.ndarray | None = None, flipped_model: Model | None = None):
+    def __init__(self, model: Model, mirror_index: np.ndarray | None = None, flipped_model: Model | None = None,
+                 paired_model: Model | None = None):
         self.model = model
         self.mirror_index = mirror_index
-        self.flipped_model = flipped_model if mirror_index is not None else None
+        self.paired_model = paired_model if mirror_index is not None else None
+        self.flipped_model = flipped_model if mirror_index is not None and paired_model is None else None
         self._beside = None
         if self.flipped_model is not None:
             from concurrent.futures import ThreadPoolExecutor
@@ -66,6 +70,30 @@ class FaceMesh:
         h, w = frame.shape[:2]
         tensor, _ = image_to_tensor(frame, roi.to_pixels(w, h), INPUT_SIZE, (0.0, 1.0),
                                     letterbox=False, border_zero=False)
+        if self.paired_model is not None:
+            landmarks, presence = self._read_pair(tensor)
+        else:
+            landmarks, presence = self._read(tensor)
+        raw = landmarks / INPUT_SIZE
+        logit = float(presence)
+        probability = 1.0 / (1.0 + math.exp(-min(max(logit, -80.0), 80.0)))
+        return project_from_roi(raw, roi, w, h), probability
+
+    def _unflip(self, flipped: np.ndarray) -> np.ndarray:
+        """A reading of the flipped crop as the original crop's points (partners swapped, x mirrored)."""
+        back = flipped.reshape(NUM_LANDMARKS, 3).astype(np.float64)[self.mirror_index]
+        back[:, 0] = INPUT_SIZE - back[:, 0]   # the crop spans [0, 256): x -> 256 - x
+        return back
+
+    def _read_pair(self, tensor: np.ndarray) -> tuple[np.ndarray, float]:
+        """Both readings in one batch-of-2 call: (averaged points in crop pixels, presence logit)."""
+        outputs = self.paired_model.run(np.concatenate([tensor, tensor[:, :, ::-1]]))
+        points = outputs[0].reshape(2, -1)
+        raw = (points[0].reshape(NUM_LANDMARKS, 3).astype(np.float64) + self._unflip(points[1])) / 2
+        return raw, np.ravel(outputs[1])[0]
+
+    def _read(self, tensor: np.ndarray) -> tuple[np.ndarray, float]:
+        """One reading, or two (mirror) beside each other or in turn: (points in crop pixels, presence logit)."""
         mirrored = np.ascontiguousarray(tensor[:, :, ::-1]) if self.mirror else None
         beside = self._beside   # once: a close() meanwhile leaves this call its executor or none
         pending = None
@@ -78,22 +106,24 @@ class FaceMesh:
         raw = outputs[0].reshape(NUM_LANDMARKS, 3).astype(np.float64)
         if self.mirror:
             flipped = pending.result() if pending is not None else self.model.run(mirrored)
-            back = flipped[0].reshape(NUM_LANDMARKS, 3).astype(np.float64)[self.mirror_index]
-            back[:, 0] = INPUT_SIZE - back[:, 0]   # the crop spans [0, 256): x -> 256 - x
-            raw = (raw + back) / 2
-        raw /= INPUT_SIZE
-        logit = float(np.ravel(outputs[1])[0])
-        presence = 1.0 / (1.0 + math.exp(-min(max(logit, -80.0), 80.0)))
-        return project_from_roi(raw, roi, w, h), presence
+            raw = (raw + self._unflip(flipped[0])) / 2
+        return raw, np.ravel(outputs[1])[0]
 
 
 def load_face_mesh(model: str, threads: int, backend: str, mirror: bool = False, beside: bool = False) -> FaceMesh:
-    """The landmark model of bundle `model` as a FaceMesh, reading each crop flipped too with `mirror`, that
-    reading on a model instance and thread of its own with `beside`. ValueError (only) when the bundle's
-    canonical face has no left-right pairing."""
+    """The landmark model of bundle `model` as a FaceMesh, reading each crop flipped too with `mirror`.
+
+    With `beside` (a second core is there) the two readings run at once: on LiteRT as one batch of 2
+    on twice the threads, on OpenVINO as two instances on threads of their own, each the faster
+    way on that runtime (benchmarks/latency.py `mirror_ways_ms`). ValueError (only) when the
+    bundle's canonical face has no left-right pairing."""
     pairs = pairing.mirror_index(model) if mirror else None
-    second = bundle.load(model, bundle.LANDMARKS, threads, backend) if mirror and beside else None
-    return FaceMesh(bundle.load(model, bundle.LANDMARKS, threads, backend), pairs, second)
+    single = bundle.load(model, bundle.LANDMARKS, threads, backend)
+    if not (mirror and beside):
+        return FaceMesh(single, pairs)
+    if bundle.backend_for(bundle.LANDMARKS, backend) == "litert":
+        return FaceMesh(single, pairs, paired_model=bundle.load(model, bundle.LANDMARKS, 2 * threads, "litert", batch=2))
+    return FaceMesh(single, pairs, bundle.load(model, bundle.LANDMARKS, threads, backend))
 
 
 @dataclass(frozen=True)

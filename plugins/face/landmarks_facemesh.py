@@ -60,8 +60,9 @@ class FaceMeshNode(Node):
         smoothing=Field(bool, True, "MediaPipe's One-Euro landmark smoothing while tracking (uses packet t)"),
         running_mode=running_mode_field(),
         mirror=Field(bool, False, "also read each face flipped left-right and average the two readings: "
-                                  "steadier landmarks for twice the model's CPU time, side by side on a second "
-                                  "core (what `rig train` trains on)"),
+                                  "steadier landmarks for twice the model's CPU time, at once with a second core "
+                                  "(LiteRT: one batch of 2 on twice the threads; OpenVINO: two instances side by "
+                                  "side); what `rig train` trains on"),
         min_score=Field(float, 0.5, "detection confidence of the built-in detector (faces unconnected)",
                         min=0, max=1),
         threads=threads_field(),

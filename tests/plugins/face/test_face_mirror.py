@@ -85,6 +85,36 @@ def test_a_mirror_averaged_reading_of_a_flipped_image_is_the_flipped_reading():
     assert np.abs(averaged - a)[:, :2].mean() * 512 < 0.6 * plain.mean()
 
 
+def test_both_readings_in_one_batch_beside_or_in_turn_are_the_same_reading():
+    image = np.ascontiguousarray(portrait())
+    roi = NormRect(0.42, 0.3, 0.5, 0.5, 0.1)
+    pairs = mirror_index()
+    single = bundle.load("", bundle.LANDMARKS, 1, "litert")
+    in_turn, presence = FaceMesh(single, pairs)(image, roi)
+    batched = FaceMesh(single, pairs, paired_model=bundle.load("", bundle.LANDMARKS, 2, "litert", batch=2))
+    beside = FaceMesh(single, pairs, bundle.load("", bundle.LANDMARKS, 1, "litert"))
+    try:
+        for mesh in (batched, beside):
+            points, p = mesh(image, roi)
+            assert np.abs(points - in_turn)[:, :2].max() * 512 < 1e-3 and p == pytest.approx(presence, abs=1e-6)
+    finally:
+        beside.close()
+
+
+def test_the_node_reads_both_in_one_batch_on_litert_and_beside_on_openvino():
+    from facegraph.plugins.face.facemesh import load_face_mesh
+
+    litert = load_face_mesh("", 1, "litert", mirror=True, beside=True)
+    assert litert.paired_model is not None and litert.flipped_model is None
+    assert load_face_mesh("", 1, "litert", mirror=True, beside=False).paired_model is None   # one core: in turn
+    if bundle.openvino_available():
+        openvino = load_face_mesh("", 1, "openvino", mirror=True, beside=True)
+        try:
+            assert openvino.paired_model is None and openvino.flipped_model is not None
+        finally:
+            openvino.close()
+
+
 def test_the_node_flags_mirrored_landmarks_and_geometry_passes_it_on():
     nodes = [source("src", [portrait()], "Frame"),
              {"id": "mesh", "type": "landmarks.facemesh", "inputs": {"frame": "src.out"},
