@@ -16,22 +16,28 @@ from .packet import Packet
 LATEST = "latest"
 BLOCK = "block"
 DEFAULT_CAPACITY = {LATEST: 1, BLOCK: 256}
+# A `latest` input of a node that joins several: the frame that came straight from the camera must
+# still be queued when the slow branch's landmarks of that frame arrive (one packet would already be
+# the next frame's, and the set could never be joined). Four frames of lag: 133 ms at 30 fps.
+JOIN_CAPACITY = 4
 
 
 def edge_queue(mode: str, wire_policy: str | None, wire_capacity: int | None, port_policy: str | None,
-               port_capacity: int | None, block_capacity: int | None) -> tuple[str, int]:
+               port_capacity: int | None, block_capacity: int | None, joins: bool = False) -> tuple[str, int]:
     """The (policy, capacity) of one input's queue: the one place that decides it (docs/graphs.md).
 
     Each comes from the first that sets it: the graph file's wire (`{from, policy, capacity}`),
     then the input port's declaration (`Input(policy=, capacity=)`), then the defaults: policy
-    `latest` in a live graph and `block` offline; capacity 1 for `latest`, and for `block` the
-    upstream port type's `block_capacity` (Frame: 16, so queued video stays within tens of MB)
-    or 256.
+    `latest` in a live graph and `block` offline; capacity 1 for `latest` (4 when the node
+    `joins` several inputs by seq), and for `block` the upstream port type's `block_capacity`
+    (Frame: 16, so queued video stays within tens of MB) or 256.
     """
     policy = wire_policy or port_policy or (LATEST if mode == "live" else BLOCK)
     default = DEFAULT_CAPACITY[policy]
     if policy == BLOCK and block_capacity:
         default = block_capacity
+    if policy == LATEST and joins:
+        default = JOIN_CAPACITY
     return policy, wire_capacity or port_capacity or default
 
 

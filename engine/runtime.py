@@ -336,11 +336,13 @@ class Runtime:
         self.runners = {nid: _NodeRunner(self, graph.nodes[nid], nodes[nid].on_error) for nid in graph.order}
         for nid in graph.order:
             node_cls = type(graph.nodes[nid])
+            joined = sum(not node_cls.inputs[port].side for port in nodes[nid].inputs)
             for port, wire in nodes[nid].inputs.items():
                 declared = node_cls.inputs[port]
                 upstream = graph.port_types.get((wire.node, wire.output))
                 policy, capacity = edge_queue(graph.mode, wire.policy, wire.capacity, declared.policy,
-                                              declared.capacity, upstream.block_capacity if upstream else None)
+                                              declared.capacity, upstream.block_capacity if upstream else None,
+                                              joins=joined > 1 and not declared.side)
                 edge = self.runners[nid].inbox.add_edge(port, policy, capacity, side=declared.side)
                 self.runners[wire.node].outputs[wire.output].append(edge)
         if graph.spec.chain:

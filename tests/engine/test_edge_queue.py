@@ -23,3 +23,29 @@ def test_the_runtime_builds_its_queues_by_it():
     runtime = Runtime(graph)
     queues = {nid: [(e.policy, e.capacity) for e in runtime.runners[nid].inbox.edges] for nid in ("a", "b")}
     assert queues == {"a": [("latest", 1)], "b": [("block", 5)]}
+
+
+def test_a_live_join_of_a_slow_branch_still_finds_the_packet_it_needs():
+    """camera -> slow face mesh -> regressor <- camera: the regressor's camera queue must still hold the frame
+    the slow branch read (one packet would already be a later frame's, and nothing could be joined)."""
+    from facegraph.engine import Input, Node, Output
+    from facegraph.engine.testing import TESTING_TYPES, run_graph, source
+
+    class Pair(Node):
+        type_name = "test.pair"
+        inputs = {"frame": Input(), "landmarks": Input()}
+        outputs = {"out": Output()}
+
+        def process(self, packets):
+            return (packets["frame"].value, packets["landmarks"].value)
+
+    run = run_graph({"version": 1, "mode": "live", "nodes": [
+        source("cam", list(range(60)), fps=100),
+        {"id": "mesh", "type": "util.delay", "inputs": {"in": "cam.out"}, "config": {"ms": 25}},
+        {"id": "expr", "type": "test.pair", "inputs": {"frame": "cam.out", "landmarks": "mesh.out"}},
+        {"id": "sink", "type": "testing.collect", "inputs": {"in": "expr.out"}}]}, extra_types=[*TESTING_TYPES, Pair])
+    read = run.stats.nodes["mesh"].packets_out
+    assert read >= 10 and all(frame == landmarks for frame, landmarks in run.values)
+    assert len(run.values) >= read - 1            # every frame the mesh read was joined with its own frame
+    assert edge_queue("live", None, None, None, None, None, joins=True) == ("latest", 4)
+    assert edge_queue("live", None, 1, None, None, None, joins=True) == ("latest", 1)   # the wire still wins

@@ -34,7 +34,7 @@ def test_every_address_field_defaults_to_this_machine():
                 found.append(f"{type_name}.{name}")
                 if not loopback(field.default):
                     bad.append(f"{type_name}.{name} = {field.default!r}")
-    assert len(found) >= 14, found          # 12 node types today: listeners, triggers, senders
+    assert len(found) >= 16, found          # 16 fields of 14 node types today: listeners, triggers, senders
     assert not bad, bad
 
 
