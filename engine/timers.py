@@ -131,3 +131,10 @@ class Pacer:
             self.start = self.clock() - n * self.period
         delay = self.start + n * self.period - self.clock()
         return delay <= 0 or self.sleep(delay)
+
+    def due(self, n: int) -> float | None:
+        """When frame n was due (start + n / fps, after `wait(n)`): its capture time on the frame clock,
+        so a take's times are whole frames apart however late the thread woke; None without a pace."""
+        if not self.period or self.start is None:
+            return None
+        return self.start + n * self.period

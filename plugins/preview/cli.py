@@ -32,13 +32,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser.add_argument("--calibration", default="", metavar="NAME",
                         help="your calibration name: the regressor's neutral, the page's calibration routine, and "
                              "the mapper calibrated to you when saved (facegraph calibrate)")
+    parser.add_argument("--hold", action="store_true",
+                        help="when the graph ends (a clip, an image), keep the page up with the last frame until Ctrl-C")
     parser.add_argument("--stats", action="store_true", help="print a stats table at exit (stderr)")
 
 
 def run(args: argparse.Namespace) -> int:
     """Validate the graph, add the preview node, run until the graph ends or Ctrl-C."""
+    from facegraph.engine.runtime import EXIT_OK, EXIT_SIGINT, RunResult
+
     from .guard import is_loopback
-    from .insert import PreviewOptions, insert_preview
+    from .insert import PREVIEW_ID, PreviewOptions, insert_preview
 
     if not is_loopback(args.host) and not args.remote:
         raise FacegraphError(f"--host {args.host}: not a loopback address; add --remote to serve other machines "
@@ -55,13 +59,16 @@ def run(args: argparse.Namespace) -> int:
 
     if args.calibration and check_name(args.calibration):
         raise FacegraphError(f"--calibration: {check_name(args.calibration)}")
-    options = PreviewOptions(args.host, args.port, args.remote, args.rig, args.mappers, args.calibration)
+    options = PreviewOptions(args.host, args.port, args.remote, args.rig, args.mappers, args.calibration, args.hold)
     try:
         insert_preview(spec, graph, options)
     except ValueError as exc:
         raise GraphError(f"preview: {exc}", file=spec.file) from None
     graph = build_graph(spec)
     result = graph.run(handle_signals=True, progress=False)
+    if args.hold and result.exit_code == EXIT_SIGINT and getattr(graph.nodes[PREVIEW_ID], "held", False):
+        # Ctrl-C only ended the hold of a graph that had finished: the run itself went well
+        result = RunResult(EXIT_OK, result.stats, None)
     if args.stats:
         print(result.stats.table(), file=sys.stderr)
     if result.message:

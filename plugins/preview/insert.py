@@ -25,6 +25,9 @@ log = logging.getLogger("facegraph")
 
 PREVIEW_ID = "preview"
 MAPPER_TYPES = {"mapper.mlp": "model", "mapper.linear": "path"}
+# The ARKit-named sample rig: the face the page shows for weights without a rig of their own (most
+# shipped graphs send ARKit names through mapper.rename); in a checkout, beside the graphs.
+ARKIT_SAMPLE_RIG = Path(__file__).resolve().parents[2] / "graphs" / "rigs" / "facs50" / "arkit52.yaml"
 TRIGGERS = {"filter.calibrate": "/facegraph/calibrate", "regressor.geometry": "/facegraph/neutral",
             "regressor.appearance": "/facegraph/neutral"}
 NEUTRAL_TYPES = ("regressor.geometry", "regressor.appearance")   # a capture trigger the routine's neutral uses
@@ -39,6 +42,7 @@ class PreviewOptions:
     rig: str | None = None
     mappers: list[str] = field(default_factory=list)
     calibration: str = ""    # --calibration NAME: the regressor's neutral and the page's routine use this name
+    hold: bool = False       # --hold: keep the page up after a finite graph ends
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:
@@ -100,7 +104,7 @@ def insert_preview(spec: GraphSpec, graph: Graph, options: PreviewOptions) -> No
     """Add the preview node (and control ports) to `spec`, built from the validated `graph`."""
     if spec.node(PREVIEW_ID) is not None:
         raise ValueError(f"the graph already has a node '{PREVIEW_ID}'")
-    config: dict = {"host": options.host, "port": options.port, "remote": options.remote}
+    config: dict = {"host": options.host, "port": options.port, "remote": options.remote, "hold": options.hold}
     mappers = list(options.mappers)
     rig = options.rig
     for node in spec.nodes:
@@ -150,11 +154,15 @@ def insert_preview(spec: GraphSpec, graph: Graph, options: PreviewOptions) -> No
         mapper.config.setdefault("dir", config["calibration_dir"])   # where the routine saves, it loads from
         if not mapper.config.get("calibration") and _fits(name, config["calibration_model"], mapper.config["dir"]):
             mapper.config["calibration"] = name
-    if rig:
-        config["rig"] = rig
     wires = _wires(graph)
     if not wires:
         raise ValueError("nothing to preview: no node makes a Frame, Landmarks, Expression or Weights")
+    if rig is None and "weights" in wires and ARKIT_SAMPLE_RIG.is_file():
+        rig = str(ARKIT_SAMPLE_RIG)
+        log.info("preview: no rig for the weights; the 3D view shows the ARKit sample rig (%s; its shapes move "
+                 "for ARKit names); another with --rig RIG.yaml", ARKIT_SAMPLE_RIG.name)
+    if rig:
+        config["rig"] = rig
     preview = NodeSpec(PREVIEW_ID, "sink.preview", config,
                        {port: InputSpec(port, node, out) for port, (node, out) in wires.items()})
     spec.nodes.append(preview)

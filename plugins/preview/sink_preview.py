@@ -97,6 +97,8 @@ class PreviewSink(Sink):
         calibration_countdown=Field(float, 2.0, "the routine's seconds to get ready for each pose", min=0.0),
         calibration_hold=Field(float, 2.0, "the routine's seconds to hold each pose", min=0.2),
         calibration_poses=Field(list, [], "the routine's poses by name (default: all the rig has)", items=str),
+        hold=Field(bool, False, "when the inputs end, keep serving the page with the last frame until the graph "
+                                "is stopped (Ctrl-C)"),
     )
 
     @classmethod
@@ -149,6 +151,8 @@ class PreviewSink(Sink):
         self._shown = rig
         self._mapper_rigs = self._load_mapper_rigs(rig)
         self._slot = LatestSlot()   # newer packets replace one the publisher has not taken, silently
+        self._last = None           # the newest packets: what `hold` keeps showing after the inputs end
+        self.held = False
         self._loading = threading.Lock()
         self._session = None   # the calibration routine in progress (or last run), fed on the graph thread
         self.arrivals = 0
@@ -178,6 +182,20 @@ class PreviewSink(Sink):
         with self._slot.lock:
             self._slot.put(packets)
             self.arrivals += 1
+        self._last = packets
+
+    def _hold(self) -> None:
+        """The inputs ended: serve the last packets again every half second (a tab opened now sees the
+        last frame) until the graph is stopped."""
+        self.held = True
+        last = self._last
+        log.info("sink '%s': the graph ended; the page stays up at %s with its last frame until Ctrl-C",
+                 self.id, self.server.url)
+        while not self.ctx.stop_requested():
+            if last is not None:
+                with self._slot.lock:
+                    self._slot.put(last)
+            time.sleep(0.5)
 
     # --- publisher thread ---------------------------------------------------------------------
     def _publish(self) -> None:
@@ -360,6 +378,8 @@ class PreviewSink(Sink):
         thread = getattr(self, "_thread", None)
         if thread is None:
             return
+        if self.config.hold and not self.ctx.stop_requested():
+            self._hold()
         self._slot.stop()
         thread.join(timeout=2.0)
         server = self.server

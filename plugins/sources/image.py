@@ -129,7 +129,7 @@ class ImageSource(Source):
                     continue
                 if not pace.wait(seq):
                     return
-                yield self.packet(image, seq)
+                yield self.packet(image, seq, pace.due(seq), captured=True)   # the frame clock's time
                 seq += 1
                 emitted_this_round += 1
             if emitted_this_round == 0:

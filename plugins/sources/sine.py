@@ -71,5 +71,6 @@ class SineSource(Source):
                     values = np.clip(values + rng.normal(0.0, cfg.noise, values.shape), 0.0, 1.0)
                 block = values.astype(np.float32)
                 block.setflags(write=False)  # rows become read-only views, shared safely
-            yield self.packet(Weights(names, block[row]), n)
+            # stamped with the frame clock, not the moment the thread woke: takes are whole frames apart
+            yield self.packet(Weights(names, block[row]), n, pace.due(n), captured=True)
             n += 1

@@ -97,6 +97,27 @@ def test_livelinkface_wallclock_timecode_is_time_of_day(tmp_path):
     assert min(diff, 86400 - diff) < 120  # the time of day, not a zero-based clock
 
 
+def test_a_paced_source_s_take_is_whole_frames_apart(tmp_path):
+    # sine_to_csv's frame 1 was 00:00:00:01.225: the packets carried the moment the thread woke, not
+    # the frame clock. Now every row is a whole frame (.000) of the take's rate, live or offline.
+    from facegraph.engine.testing import run_graph
+
+    path, plain = tmp_path / "t.csv", tmp_path / "p.csv"
+    for mode in ("offline", "live"):
+        for p in (path, plain):
+            p.unlink(missing_ok=True)
+        run = run_graph({"version": 1, "mode": mode, "nodes": [
+            {"id": "sine", "type": "source.sine", "config": {"names": ["jawOpen"], "fps": 60, "count": 12}},
+            {"id": "take", "type": "sink.csv", "inputs": {"weights": "sine.weights"},
+             "config": {"path": str(path), "format": "livelinkface", "timecode": "zero"}},
+            {"id": "plain", "type": "sink.csv", "inputs": {"weights": "sine.weights"}, "config": {"path": str(plain)}}]})
+        assert run.exit_code == 0
+        codes = [line.split(",")[0] for line in path.read_text().splitlines()[1:]]
+        assert codes == [f"00:00:00:{i:02d}.000" for i in range(12)], (mode, codes)
+        times = [float(line.split(",")[1]) for line in plain.read_text().splitlines()[1:]]
+        np.testing.assert_allclose(times, np.arange(12) / 60, atol=1e-6)
+
+
 def test_sigint_keeps_every_processed_frame(tmp_path):
     path = tmp_path / "take.csv"
     stats = tmp_path / "stats.json"

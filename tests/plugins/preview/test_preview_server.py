@@ -364,3 +364,48 @@ def test_running_out_of_descriptors_waits_instead_of_ending_the_server(monkeypat
         client.close()
         listener.close()
     assert calls["n"] == 3
+
+
+def test_hold_keeps_the_page_of_a_finished_graph_up_with_its_last_frame(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    graph = tmp_path / "short.yaml"
+    graph.write_text("version: 1\nmode: live\nnodes:\n"
+                     "  - {id: src, type: source.sine, config: {names: [jawOpen], fps: 30, count: 5}}\n"
+                     "  - {id: out, type: sink.null, inputs: {in: src.weights}}\n")
+    exe = Path(sys.executable).with_name("facegraph")
+    proc = subprocess.Popen([str(exe), "preview", str(graph), "--hold"], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline, url, held = time.monotonic() + 30, None, False
+        while not held and time.monotonic() < deadline:   # 5 frames take 0.2 s: the graph ends first
+            line = proc.stderr.readline()
+            assert line, "facegraph preview --hold ended by itself"
+            if "preview at http://127.0.0.1:" in line:
+                url = line.rsplit(" ", 1)[1].strip()
+            held = "the page stays up" in line
+        port = int(url.rsplit(":", 1)[1].strip("/"))
+        time.sleep(0.3)
+        assert proc.poll() is None and get(port)[0] == 200           # served after the graph's end
+        with connect(f"ws://127.0.0.1:{port}/ws", origin=f"http://127.0.0.1:{port}", open_timeout=10) as ws:
+            state = messages_until(ws, "state")                     # a tab opened now sees the last frame
+            assert state["names"] == ["jawOpen"] and state["seq"] == 4
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20) == 0                           # Ctrl-C ended the hold, not the run
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_arkit_named_weights_without_a_rig_show_the_arkit_sample_rig(caplog):
+    caplog.set_level("INFO", logger="facegraph")
+    spec = load_spec(REPO / "graphs/webcam_vmc.yaml")   # MediaPipe's 52 renamed to ARKit: no rig of its own
+    node = insert_preview(spec, build_graph(spec), PreviewOptions())
+    assert node.config["rig"].endswith("graphs/rigs/facs50/arkit52.yaml")
+    assert "ARKit sample rig" in caplog.text and "--rig" in caplog.text
+    build_graph(spec)
+    chosen = load_spec(REPO / "graphs/webcam_vmc.yaml")
+    node = insert_preview(chosen, build_graph(chosen), PreviewOptions(rig=str(REPO / "graphs/rigs/ict52/rig.yaml")))
+    assert node.config["rig"].endswith("ict52/rig.yaml")   # --rig wins
