@@ -270,27 +270,34 @@ def test_nothing_is_encoded_for_tabs_whose_queues_are_full():
         server.close()
 
 
+def read_port(proc, until: str) -> int:
+    """The page's port from `facegraph preview`'s log, read until a line containing `until`."""
+    import time
+
+    deadline, port = time.monotonic() + 30, None
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        assert line, f"facegraph preview ended before saying {until!r}"
+        if "http://127.0.0.1:" in line:
+            port = int(line.split("http://127.0.0.1:", 1)[1].split("/", 1)[0])
+        if until in line:
+            return port
+    raise AssertionError(f"facegraph preview never said {until!r}")
+
+
 def test_facegraph_preview_serves_the_page_of_a_graph_until_ctrl_c(tmp_path):
     import signal
     import subprocess
     import sys
-    import time
 
     graph = tmp_path / "sine.yaml"
     graph.write_text("version: 1\nmode: live\nnodes:\n"
                      "  - {id: src, type: source.sine, config: {names: [jawOpen], fps: 30}}\n"
                      "  - {id: out, type: sink.null, inputs: {in: src.weights}}\n")
-    exe = Path(sys.executable).with_name("facegraph")
-    proc = subprocess.Popen([str(exe), "preview", str(graph)], stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([str(Path(sys.executable).with_name("facegraph")), "preview", str(graph)],
+                            stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 30
-        url = None
-        while url is None and time.monotonic() < deadline:
-            line = proc.stderr.readline()
-            assert line, "facegraph preview ended without printing the URL"
-            if "preview at http://127.0.0.1:" in line:
-                url = line.rsplit(" ", 1)[1].strip()
-        port = int(url.rsplit(":", 1)[1].strip("/"))
+        port = read_port(proc, "preview at http://127.0.0.1:")
         assert get(port)[0] == 200
         with connect(f"ws://127.0.0.1:{port}/ws", origin=f"http://127.0.0.1:{port}", open_timeout=10) as ws:
             assert json.loads(ws.recv(timeout=10))["inputs"] == ["weights"]   # wired to src.weights
@@ -376,17 +383,10 @@ def test_hold_keeps_the_page_of_a_finished_graph_up_with_its_last_frame(tmp_path
     graph.write_text("version: 1\nmode: live\nnodes:\n"
                      "  - {id: src, type: source.sine, config: {names: [jawOpen], fps: 30, count: 5}}\n"
                      "  - {id: out, type: sink.null, inputs: {in: src.weights}}\n")
-    exe = Path(sys.executable).with_name("facegraph")
-    proc = subprocess.Popen([str(exe), "preview", str(graph), "--hold"], stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([str(Path(sys.executable).with_name("facegraph")), "preview", str(graph), "--hold"],
+                            stderr=subprocess.PIPE, text=True)
     try:
-        deadline, url, held = time.monotonic() + 30, None, False
-        while not held and time.monotonic() < deadline:   # 5 frames take 0.2 s: the graph ends first
-            line = proc.stderr.readline()
-            assert line, "facegraph preview --hold ended by itself"
-            if "preview at http://127.0.0.1:" in line:
-                url = line.rsplit(" ", 1)[1].strip()
-            held = "the page stays up" in line
-        port = int(url.rsplit(":", 1)[1].strip("/"))
+        port = read_port(proc, "the page stays up")   # 5 frames take 0.2 s: the graph ends first
         time.sleep(0.3)
         assert proc.poll() is None and get(port)[0] == 200           # served after the graph's end
         with connect(f"ws://127.0.0.1:{port}/ws", origin=f"http://127.0.0.1:{port}", open_timeout=10) as ws:
