@@ -178,6 +178,15 @@ class Inbox:
             edge.not_full.notify()
             result = {edge.port: packet}
         else:
+            if all(edge.policy == LATEST for edge in joined):
+                # live: the newest set every input has reached wins; older ones are stale (as one packet
+                # of a `latest` queue would be), so a burst behind a slow branch never adds delay
+                target = min(edge.queue[-1].seq for edge in joined)
+                for edge in joined:
+                    while len(edge.queue) > 1 and edge.queue[0].seq < target:
+                        edge.queue.popleft()
+                        edge.not_full.notify()
+                        self.unjoined += 1
             newest = max(edge.queue[0].seq for edge in joined)
             stale = [edge for edge in joined if edge.queue[0].seq < newest]
             if stale:  # heads that can never be joined: drop them and look again

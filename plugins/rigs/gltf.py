@@ -186,6 +186,11 @@ class _Reader:
         return out
 
 
+def read_document(path: str | Path) -> dict:
+    """The glTF JSON of a .gltf, .glb or .vrm file (bounded, checked as a glTF 2.0 object); RigError otherwise."""
+    return _Reader(Path(path)).doc
+
+
 def read_gltf(path: str | Path, mesh: int | str | None = None, wanted=None) -> MorphMesh:
     """Read one mesh (index, name, or by default the first that has morph targets); RigError when malformed.
 

@@ -11,12 +11,14 @@ from pythonosc.parsing import osc_types
 from pythonosc.osc_bundle_builder import IMMEDIATELY
 from pythonosc.osc_message_builder import OscMessageBuilder
 
-from facegraph.engine import ConfigError, Field, Input, Schema, Sink
+from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
 from facegraph.engine.ports import WEIGHTS
 
 from facegraph.plugins.net.udp_peer import UdpPeer, describe
+from facegraph.plugins.rigs.rig import RigError
 
 from .head import eye_rotation, fraction, quaternion_xyzw, to_unity, usable_gaze, usable_pose
+from .vmc_avatar import STANDARD, AvatarError, rest_positions
 
 log = logging.getLogger("facegraph")
 
@@ -60,9 +62,12 @@ def cased(name: str, case: str) -> str:
     return name
 
 
-def bone(name: str, rotation: np.ndarray) -> bytes:
-    """/VMC/Ext/Bone/Pos name, position (0, 0, 0), quaternion x y z w of a Unity-axes rotation."""
-    return _BONE_HEADS[name] + struct.pack(">7f", 0.0, 0.0, 0.0, *quaternion_xyzw(rotation))
+def bone(name: str, rotation: np.ndarray, position: tuple[float, float, float] = STANDARD["Head"]) -> bytes:
+    """/VMC/Ext/Bone/Pos name, its rest local position, quaternion x y z w of a Unity-axes rotation.
+
+    Receivers such as EVMC4U set the bone's local position from the message: (0, 0, 0) would put the
+    head on the neck's origin (vmc_avatar.py)."""
+    return _BONE_HEADS[name] + struct.pack(">7f", *position, *quaternion_xyzw(rotation))
 
 
 class FrameEncoder:
@@ -155,6 +160,8 @@ class OscSink(Sink):
         neck=Field(bool, False, "vmc: also a Neck bone, sharing the head rotation half and half"),
         eyes=Field(bool, True, "send the eye rotations (vmc: LeftEye/RightEye bones; arkit: *EyeYaw/Pitch)"),
         status=Field(bool, True, "vmc: /VMC/Ext/OK and /VMC/Ext/T every frame"),
+        avatar=Field(str, "", "vmc: your avatar (.vrm or .glb): bones are sent at its rest positions; "
+                              "'' = a standard humanoid's", file="read"),
     )
 
     @classmethod
@@ -172,6 +179,16 @@ class OscSink(Sink):
         self.peer = UdpPeer.to(cfg.host, port, blocking=True)
         self.address = self.peer.address
         self.encoder = FrameEncoder(cfg.protocol, cfg.prefix, cfg.single, cfg.name_case)
+        self.rest = dict(STANDARD)
+        if cfg.protocol == "vmc" and (cfg.head or cfg.eyes):
+            if cfg.avatar:
+                try:
+                    self.rest, note = rest_positions(cfg.avatar)
+                except (RigError, AvatarError) as exc:
+                    raise NodeError(f"config 'avatar': {exc}") from None
+            else:
+                note = "bone rest positions of a standard humanoid (set avatar: to your .vrm for its own)"
+            log.info("sink '%s': %s", self.id, note)
         self.sent = 0
         self._t0: float | None = None
 
@@ -196,14 +213,15 @@ class OscSink(Sink):
             out += [_VMC_OK[tracking], _VMC_TIME_HEAD + struct.pack(">f", t - self._t0)]
         if pose is not None:
             head = to_unity(pose.rotation)
+            rest = self.rest
             if cfg.neck:
                 half = fraction(head, 0.5)
-                out += [bone("Neck", half), bone("Head", half)]
+                out += [bone("Neck", half, rest["Neck"]), bone("Head", half, rest["Head"])]
             else:
-                out.append(bone("Head", head))
+                out.append(bone("Head", head, self.rest["Head"]))
         if gaze is not None:
-            out += [bone("LeftEye", to_unity(eye_rotation(gaze.left_yaw, gaze.left_pitch))),
-                    bone("RightEye", to_unity(eye_rotation(gaze.right_yaw, gaze.right_pitch)))]
+            out += [bone("LeftEye", to_unity(eye_rotation(gaze.left_yaw, gaze.left_pitch)), self.rest["LeftEye"]),
+                    bone("RightEye", to_unity(eye_rotation(gaze.right_yaw, gaze.right_pitch)), self.rest["RightEye"])]
         return out
 
     def datagrams(self, weights, t: float = 0.0) -> list[bytes]:

@@ -49,3 +49,16 @@ def test_a_live_join_of_a_slow_branch_still_finds_the_packet_it_needs():
     assert len(run.values) >= read - 1            # every frame the mesh read was joined with its own frame
     assert edge_queue("live", None, None, None, None, None, joins=True) == ("latest", 4)
     assert edge_queue("live", None, 1, None, None, None, joins=True) == ("latest", 1)   # the wire still wins
+
+
+def test_a_live_join_takes_the_newest_set_both_inputs_reached():
+    from facegraph.engine.edges import Inbox
+    from facegraph.engine.packet import Packet
+
+    inbox = Inbox()
+    frames, landmarks = inbox.add_edge("frame", "latest", 4), inbox.add_edge("landmarks", "latest", 4)
+    frames.put_many([Packet(f"f{i}", i, float(i), "cam") for i in (5, 6, 7, 8)])
+    landmarks.put_many([Packet(f"l{i}", i, float(i), "mesh") for i in (5, 6, 7)])   # a backlog behind a busy node
+    (joined,) = inbox.next_sets(timeout=0)
+    assert joined["frame"].value == "f7" and joined["landmarks"].value == "l7"   # not 5: the newest both reached
+    assert inbox.unjoined == 4 and [p.seq for p in frames.queue] == [8]

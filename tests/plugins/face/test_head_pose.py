@@ -23,6 +23,7 @@ from facegraph.engine.face_values import Expression, FaceExpression, Gaze, Pose
 from facegraph.engine.testing import run_node, stamped
 from facegraph.engine.values import Weights
 from facegraph.plugins.mappers.vrm import VrmMapper
+from facegraph.plugins.sinks.vmc_avatar import STANDARD
 from tests.fakes.maya_server import FakeMayaServer
 
 from tests.plugins.filter_support import pose
@@ -66,7 +67,8 @@ def bones(frame):
 def test_vmc_head_bone_in_unity_axes(udp, angles, vector, expected):
     frame, = vmc_frames(udp, [w(pose(*angles))])
     head = bones(frame)["Head"]
-    assert head[:3] == [0.0, 0.0, 0.0] and len(head) == 7
+    np.testing.assert_allclose(head[:3], STANDARD["Head"], atol=1e-6)   # its rest position, never the neck's origin
+    assert len(head) == 7
     q = head[3:]
     assert math.isclose(np.linalg.norm(q), 1.0, abs_tol=1e-5) and q[3] > 0
     np.testing.assert_allclose(rotate(q, vector), expected, atol=1e-5)
