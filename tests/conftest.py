@@ -30,6 +30,18 @@ def _model_for_marked_tests(request):
 
 
 @pytest.fixture
+def udp():
+    """A UDP socket on 127.0.0.1 (a receiver): reads time out after 2 s."""
+    import socket
+
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(2)
+    yield sock
+    sock.close()
+
+
+@pytest.fixture
 def write_graph(tmp_path):
     """Write YAML text (dedented) to a file and return its path."""
 

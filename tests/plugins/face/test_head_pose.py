@@ -39,14 +39,6 @@ def nan_pose() -> Pose:
     return Pose(np.full((3, 3), np.nan), np.zeros(3), math.nan, 0.0, 0.0)
 
 
-@pytest.fixture
-def udp():
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", 0))
-    yield sock
-    sock.close()
-
-
 def vmc_frames(sock, items, **config):
     result = run_node("sink.osc", {"port": sock.getsockname()[1], **config}, items, input_type="Weights")
     assert result.exit_code == 0 and result.stats.nodes["node"].errors == 0

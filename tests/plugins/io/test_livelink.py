@@ -26,15 +26,6 @@ from tests.fakes.livelink_decoder import decode
 from tests.support import ARKIT
 
 
-@pytest.fixture
-def udp():
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", 0))
-    sock.settimeout(2)
-    yield sock
-    sock.close()
-
-
 def received(sock) -> list[dict]:
     out = []
     sock.settimeout(0.3)

@@ -29,15 +29,6 @@ def receiver():
     r.close()
 
 
-@pytest.fixture
-def raw_udp():
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", 0))
-    sock.settimeout(5)
-    yield sock
-    sock.close()
-
-
 def test_vmc_52_shapes_exact_addresses_and_values(receiver):
     items = frames(3)
     assert run_node("sink.osc", {**SHAPES_ONLY, "protocol": "vmc", "port": receiver.port}, items, input_type="Weights").exit_code == 0
@@ -49,20 +40,20 @@ def test_vmc_52_shapes_exact_addresses_and_values(receiver):
     assert got == expected
 
 
-def test_vmc_one_bundle_per_frame_with_float32_args(raw_udp):
+def test_vmc_one_bundle_per_frame_with_float32_args(udp):
     items = frames(2, ["jawOpen", "eyeBlinkLeft"])
-    run_node("sink.osc", {**SHAPES_ONLY, "port": raw_udp.getsockname()[1]}, items, input_type="Weights")
-    grams = datagrams(raw_udp)
+    run_node("sink.osc", {**SHAPES_ONLY, "port": udp.getsockname()[1]}, items, input_type="Weights")
+    grams = datagrams(udp)
     assert len(grams) == 2 and all(OscBundle.dgram_is_bundle(g) for g in grams)
     contents = [m for m in OscBundle(grams[0])]
     assert [m.address for m in contents] == ["/VMC/Ext/Blend/Val"] * 2 + ["/VMC/Ext/Blend/Apply"]
     assert b",sf\x00" in contents[0].dgram  # string + 32-bit float, what VMC receivers require
 
 
-def test_max_datagram_splits_with_apply_last(raw_udp):
+def test_max_datagram_splits_with_apply_last(udp):
     items = frames(1)
-    run_node("sink.osc", {**SHAPES_ONLY, "port": raw_udp.getsockname()[1], "max_datagram": 600}, items, input_type="Weights")
-    grams = datagrams(raw_udp)
+    run_node("sink.osc", {**SHAPES_ONLY, "port": udp.getsockname()[1], "max_datagram": 600}, items, input_type="Weights")
+    grams = datagrams(udp)
     assert len(grams) > 1 and all(len(g) <= 600 for g in grams)
     messages = [(m.address, tuple(m.params)) for g in grams for m in OscBundle(g)]
     assert messages[-1] == ("/VMC/Ext/Blend/Apply", ())
@@ -70,9 +61,9 @@ def test_max_datagram_splits_with_apply_last(raw_udp):
     assert [a for a, _ in messages].count("/VMC/Ext/Blend/Apply") == 1
 
 
-def test_no_bundle_sends_single_messages(raw_udp):
-    run_node("sink.osc", {**SHAPES_ONLY, "port": raw_udp.getsockname()[1], "bundle": False}, frames(1, ["a", "b"]), input_type="Weights")
-    grams = datagrams(raw_udp)
+def test_no_bundle_sends_single_messages(udp):
+    run_node("sink.osc", {**SHAPES_ONLY, "port": udp.getsockname()[1], "bundle": False}, frames(1, ["a", "b"]), input_type="Weights")
+    grams = datagrams(udp)
     assert [OscMessage(g).address for g in grams] == ["/VMC/Ext/Blend/Val", "/VMC/Ext/Blend/Val",
                                                       "/VMC/Ext/Blend/Apply"]
 

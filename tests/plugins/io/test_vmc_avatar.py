@@ -78,17 +78,6 @@ def frame_bones(tmp_path, udp_port_sock, **config):
     return {m.params[0]: list(m.params[1:4]) for m in OscBundle(gram) if m.address == "/VMC/Ext/Bone/Pos"}
 
 
-@pytest.fixture
-def udp():
-    import socket
-
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", 0))
-    sock.settimeout(2)
-    yield sock
-    sock.close()
-
-
 def test_the_sink_sends_the_avatar_s_positions_and_says_where_they_came_from(tmp_path, udp, caplog):
     caplog.set_level(logging.INFO, logger="facegraph")
     sent = frame_bones(tmp_path, udp, avatar=vrm1(tmp_path / "me.vrm"))
