@@ -43,6 +43,7 @@ from facegraph.engine.spec import load_spec  # noqa: E402
 from facegraph.engine.inference import openvino_available  # noqa: E402
 from facegraph.engine.runtime import Runtime  # noqa: E402
 from facegraph.plugins.face import bundle  # noqa: E402
+from facegraph.plugins.preview.insert import free_udp_port  # noqa: E402
 
 LIVE_GRAPHS = ("webcam_rig_vmc", "webcam_vmc", "webcam_vrm_vmc", "webcam_livelink", "webcam_ifacialmocap")
 UDP_SINKS = ("sink.osc", "sink.livelink", "sink.ifacialmocap")
@@ -78,12 +79,6 @@ class Receiver:
         self.sock.close()
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def shipped_graph(name: str, clip: Path, backend: str, mirror: bool | None, chain: bool | None,
                   receiver: Receiver):
     """The shipped graph's spec: camera -> paced clip, UDP sinks -> `receiver`; and the iFacialMocap ports to ask."""
@@ -99,7 +94,7 @@ def shipped_graph(name: str, clip: Path, backend: str, mirror: bool | None, chai
         elif node.type in ("sink.osc", "sink.livelink"):
             node.config.update(host="127.0.0.1", port=receiver.port)
         elif node.type == "sink.ifacialmocap":
-            port = free_port()
+            port = free_udp_port()
             node.config.update(port=port, reply_port=receiver.port, rate=0)
             ask.append(port)
         model = node.config.get("model")

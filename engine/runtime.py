@@ -250,20 +250,14 @@ class _NodeRunner:
     def _run_node(self) -> None:
         stats, inbox = self.stats, self.inbox
         clock = time.monotonic
-        members = self.members()
-        chained = len(members) > 1
-        timers = self.timers
+        members = self.members()   # this node and the ones chained after it: their timers run here
         while True:
-            wait = None
-            due = self._next_due(members) if chained else (timers.next_due() if timers else None)
-            if due is not None:
-                wait = max(0.0, due - clock())
-            batch = inbox.next_sets(timeout=wait)
+            due = self._next_due(members)
+            batch = inbox.next_sets(timeout=None if due is None else max(0.0, due - clock()))
             if batch is None:
                 self._drain_timers()
                 return
-            if due is not None or timers or chained:
-                self._fire_member_timers(members)
+            self._fire_member_timers(members)
             stats.packets_in += len(batch)
             self._process_sets(batch)
             self.flush()

@@ -98,9 +98,9 @@ def load(model: str, name: str, threads: int, backend: str = "auto", batch: int 
     """
     content, label = member(model, name), f"{name} in {task_path(model)}"
     threads = threads or os.cpu_count() or 1
-    chosen = backend_for(name, backend)
     if batch > 1:
         return load_model(content, threads=threads, backend="litert", label=label, batch=batch)
+    chosen = backend_for(name, backend)
     try:
         return load_model(content, threads=threads, backend=chosen, label=label)
     except ModelLoadError as exc:

@@ -191,11 +191,12 @@ class PreviewSink(Sink):
         last = self._last
         log.info("sink '%s': the graph ended; the page stays up at %s with its last frame until Ctrl-C",
                  self.id, self.server.url)
-        while not self.ctx.stop_requested():
+        while True:
             if last is not None:
                 with self._slot.lock:
                     self._slot.put(last)
-            time.sleep(0.5)
+            if not self.ctx.sleep(0.5):   # False once the graph is stopping (Ctrl-C)
+                return
 
     # --- publisher thread ---------------------------------------------------------------------
     def _publish(self) -> None:

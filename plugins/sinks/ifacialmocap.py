@@ -184,8 +184,8 @@ class IFacialMocapSink(Sink):
         self.encoder = IFacialMocapEncoder(cfg.head, cfg.eyes)
         self.clients: dict[str, tuple[UdpPeer, str]] = {}   # host -> (its connected socket, separator)
         self.sent = self.dropped = self.skipped = self.ignored = self.refused = 0
-        self._logged_bad = self._logged_tcp = self._logged_self = self._logged_full = self._logged_stranger = False
-        self._logged_route = False
+        self._logged_bad = self._logged_tcp = self._logged_self = self._logged_full = False
+        self._logged_stranger = self._logged_route = False
         self._warned: set[tuple[str, ...]] = set()
         self._last_t: float | None = None
 

@@ -62,7 +62,7 @@ def cased(name: str, case: str) -> str:
     return name
 
 
-def bone(name: str, rotation: np.ndarray, position: tuple[float, float, float] = STANDARD["Head"]) -> bytes:
+def bone(name: str, rotation: np.ndarray, position: tuple[float, float, float]) -> bytes:
     """/VMC/Ext/Bone/Pos name, its rest local position, quaternion x y z w of a Unity-axes rotation.
 
     Receivers such as EVMC4U set the bone's local position from the message: (0, 0, 0) would put the
@@ -211,17 +211,17 @@ class OscSink(Sink):
                 self._t0 = t
             tracking = face and (weights.pose is None or usable_pose(weights.pose))  # NaN pose: lost
             out += [_VMC_OK[tracking], _VMC_TIME_HEAD + struct.pack(">f", t - self._t0)]
+        rest = self.rest
         if pose is not None:
             head = to_unity(pose.rotation)
-            rest = self.rest
             if cfg.neck:
                 half = fraction(head, 0.5)
                 out += [bone("Neck", half, rest["Neck"]), bone("Head", half, rest["Head"])]
             else:
-                out.append(bone("Head", head, self.rest["Head"]))
+                out.append(bone("Head", head, rest["Head"]))
         if gaze is not None:
-            out += [bone("LeftEye", to_unity(eye_rotation(gaze.left_yaw, gaze.left_pitch)), self.rest["LeftEye"]),
-                    bone("RightEye", to_unity(eye_rotation(gaze.right_yaw, gaze.right_pitch)), self.rest["RightEye"])]
+            out += [bone("LeftEye", to_unity(eye_rotation(gaze.left_yaw, gaze.left_pitch)), rest["LeftEye"]),
+                    bone("RightEye", to_unity(eye_rotation(gaze.right_yaw, gaze.right_pitch)), rest["RightEye"])]
         return out
 
     def datagrams(self, weights, t: float = 0.0) -> list[bytes]:
