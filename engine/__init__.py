@@ -8,12 +8,12 @@ The Python API in one place::
     print(result.stats.to_json())
 """
 
-from . import log_text
-from .errors import ConfigError, GraphError, NodeError
-from .node import Input, Node, Output, Sink, Source
-from .packet import Packet
-from .config import Field, Schema
-from .graph import Graph, build_graph, load_graph
+from facegraph.engine import log_text
+from facegraph.engine.errors import ConfigError, GraphError, NodeError
+from facegraph.engine.node import Input, Node, Output, Sink, Source
+from facegraph.engine.packet import Packet
+from facegraph.engine.config import Field, Schema
+from facegraph.engine.graph import Graph, build_graph, load_graph
 
 log_text.install()   # peer text in log lines is escaped, whoever configures the handlers
 

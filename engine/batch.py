@@ -21,8 +21,8 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from .batch_plan import REPORT_NAME, WORK_DIR, Job, Plan
-from .progress import Progress
+from facegraph.engine.batch_plan import REPORT_NAME, WORK_DIR, Job, Plan
+from facegraph.engine.progress import Progress
 
 ENGINES = ("local", "ray")
 
@@ -69,10 +69,10 @@ def _run_jobs(plan: Plan, engine: str, workers: int | None, address: str | None,
     frames = 0
     if plan.jobs:
         if engine == "ray":
-            from .batch_ray import ray_results
+            from facegraph.engine.batch_ray import ray_results
             results = ray_results(plan, plan.jobs, workers, address)
         else:
-            from .batch_local import local_results
+            from facegraph.engine.batch_local import local_results
             results = local_results(plan, plan.jobs, workers or os.cpu_count() or 1)
         for done, (job, row, produced) in enumerate(results, 1):
             row = _finish(plan, job, row, produced)

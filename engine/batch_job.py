@@ -12,9 +12,9 @@ from __future__ import annotations
 import logging
 import time
 
-from .errors import FacegraphError
-from .graph import build_graph
-from .spec import apply_overrides, parse_spec
+from facegraph.engine.errors import FacegraphError
+from facegraph.engine.graph import build_graph
+from facegraph.engine.spec import apply_overrides, parse_spec
 
 log = logging.getLogger("facegraph")
 

@@ -20,11 +20,11 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import FacegraphError
-from .graph import Graph, build_graph
-from .node import Source
-from .registry import load_registry
-from .spec import apply_overrides, load_spec
+from facegraph.engine.errors import FacegraphError
+from facegraph.engine.graph import Graph, build_graph
+from facegraph.engine.node import Source
+from facegraph.engine.registry import load_registry
+from facegraph.engine.spec import apply_overrides, load_spec
 
 log = logging.getLogger("facegraph")
 

@@ -15,12 +15,12 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from . import models
-from .batch_job import run_job
-from .batch_plan import Job, Plan
-from .errors import FacegraphError
-from .files import read_limited
-from .ray_support import connect
+from facegraph.engine import models
+from facegraph.engine.batch_job import run_job
+from facegraph.engine.batch_plan import Job, Plan
+from facegraph.engine.errors import FacegraphError
+from facegraph.engine.files import read_limited
+from facegraph.engine.ray_support import connect
 
 MAX_INPUT = 8 * 1024 ** 3     # one input travels whole through the object store
 MAX_SHIPPED = 1024 ** 3       # the graph's other files together

@@ -9,10 +9,10 @@ import os
 import sys
 from importlib import metadata
 
-from .commands import add_commands
-from .errors import FacegraphError, GraphError, GraphErrors
-from .graph import load_graph
-from .registry import load_registry, plugin_manager
+from facegraph.engine.commands import add_commands
+from facegraph.engine.errors import FacegraphError, GraphError, GraphErrors
+from facegraph.engine.graph import load_graph
+from facegraph.engine.registry import load_registry, plugin_manager
 
 log = logging.getLogger("facegraph")
 

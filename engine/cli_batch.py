@@ -8,8 +8,8 @@ import signal
 import sys
 import threading
 
-from .commands import Command
-from .hookspecs import hookimpl
+from facegraph.engine.commands import Command
+from facegraph.engine.hookspecs import hookimpl
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -35,16 +35,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Exit 0 when every input is done or skipped, 1 when any failed (each named on stderr and in the report)."""
-    from .batch import run_batch
-    from .batch_plan import make_plan
-    from .errors import FacegraphError
+    from facegraph.engine.batch import run_batch
+    from facegraph.engine.batch_plan import make_plan
+    from facegraph.engine.errors import FacegraphError
 
     if args.workers is not None and args.workers < 1:
         raise FacegraphError(f"--workers: expected at least 1, found {args.workers}")
     if args.address and args.engine != "ray":
         raise FacegraphError("--address: only with --engine ray")
     if args.engine == "ray":
-        from .ray_support import precheck
+        from facegraph.engine.ray_support import precheck
         precheck(args.address)   # a missing extra, an address where nothing answers: one line before any work
     if args.report:   # checked now: the report is written after the last input
         folder = os.path.dirname(os.path.abspath(args.report))

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from . import models
-from .commands import Command
-from .hookspecs import hookimpl
+from facegraph.engine import models
+from facegraph.engine.commands import Command
+from facegraph.engine.hookspecs import hookimpl
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import pluggy
 
-from .registry import PluginError, hook_results
+from facegraph.engine.registry import PluginError, hook_results
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any
 
-from .errors import ConfigError, did_you_mean
+from facegraph.engine.errors import ConfigError, did_you_mean
 
 REQUIRED = object()
 

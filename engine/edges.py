@@ -11,7 +11,7 @@ import threading
 import time
 from collections import deque
 
-from .packet import Packet
+from facegraph.engine.packet import Packet
 
 LATEST = "latest"
 BLOCK = "block"

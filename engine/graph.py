@@ -7,11 +7,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
 
-from .errors import ConfigError, GraphError, GraphErrors, did_you_mean
-from .node import Node, Sink, Source
-from .ports import ANY, PortType, SameAs
-from .registry import Registry, load_registry
-from .spec import GraphSpec, InputSpec, NodeSpec, apply_overrides, load_spec, spec_from_dict
+from facegraph.engine.errors import ConfigError, GraphError, GraphErrors, did_you_mean
+from facegraph.engine.node import Node, Sink, Source
+from facegraph.engine.ports import ANY, PortType, SameAs
+from facegraph.engine.registry import Registry, load_registry
+from facegraph.engine.spec import GraphSpec, InputSpec, NodeSpec, apply_overrides, load_spec, spec_from_dict
 
 
 @dataclass
@@ -33,7 +33,7 @@ class Graph:
 
         `progress`: a progress line on stderr when every source knows its length (engine/run_progress.py).
         """
-        from .runtime import Runtime  # runtime imports graph types; keep the import one-way
+        from facegraph.engine.runtime import Runtime  # runtime imports graph types; keep the import one-way
 
         return Runtime(self, drain_timeout=drain_timeout).run(handle_signals=handle_signals, progress=progress)
 

@@ -26,7 +26,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .errors import NodeError
+from facegraph.engine.errors import NodeError
 
 
 class ModelLoadError(NodeError):
@@ -194,7 +194,7 @@ def _last_line(exc: Exception) -> str:
 
 def _openvino_cache_dir() -> Path | None:
     """OpenVINO's compiled-model cache beside the model store, or None when it cannot be made."""
-    from .models import home
+    from facegraph.engine.models import home
 
     folder = home().parent / "openvino-cache"
     try:

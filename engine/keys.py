@@ -15,9 +15,9 @@ import re
 import stat
 from pathlib import Path
 
-from .errors import FacegraphError, did_you_mean
-from .files import read_text_limited
-from .user_dirs import data_dir
+from facegraph.engine.errors import FacegraphError, did_you_mean
+from facegraph.engine.files import read_text_limited
+from facegraph.engine.user_dirs import data_dir
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 _KEY_LINE = re.compile(r'^\s*(public|secret)-key\s*=\s*"([^"]*)"\s*$', re.M)

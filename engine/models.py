@@ -28,8 +28,8 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import NodeError
-from .user_dirs import platform_dir
+from facegraph.engine.errors import NodeError
+from facegraph.engine.user_dirs import platform_dir
 
 log = logging.getLogger("facegraph")
 
@@ -79,14 +79,14 @@ def home() -> Path:
 
 def catalogue() -> dict[str, ModelSpec]:
     """The built-in entries, then those plugins add through the `facegraph_models` hook."""
-    from .registry import load_registry
+    from facegraph.engine.registry import load_registry
 
     return {**CATALOGUE, **load_registry().models}
 
 
 def spec(name: str) -> ModelSpec:
     """The catalogue entry called `name`; ModelError naming the known ones otherwise."""
-    from .errors import did_you_mean
+    from facegraph.engine.errors import did_you_mean
 
     if name in CATALOGUE:
         return CATALOGUE[name]   # the built-in model: no plugin loading on the way to a graph's first frame

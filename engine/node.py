@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any, ClassVar
 
-from .config import Schema
-from .packet import Packet
-from .ports import ANY, PortType, SameAs
-from .timers import Pacer, Timer, Timers
+from facegraph.engine.config import Schema
+from facegraph.engine.packet import Packet
+from facegraph.engine.ports import ANY, PortType, SameAs
+from facegraph.engine.timers import Pacer, Timer, Timers
 
 
 @dataclass(frozen=True)

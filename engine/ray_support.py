@@ -15,7 +15,7 @@ import os
 import socket
 from urllib.parse import urlparse
 
-from .errors import FacegraphError
+from facegraph.engine.errors import FacegraphError
 
 EXTRA_HINT = "install the extra: pip install 'facegraph[ray]'"
 LOCAL_OBJECT_STORE = 200 * 1024 * 1024   # a local cluster's object store: inputs travel through it, one at a time per task

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 
-from .registry import Registry, load_registry
+from facegraph.engine.registry import Registry, load_registry
 
 
 def _cell(text: str) -> str:

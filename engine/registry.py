@@ -10,11 +10,11 @@ from dataclasses import dataclass, field
 
 import pluggy
 
-from . import hookspecs
-from .errors import FacegraphError, did_you_mean
-from .node import Node
-from .ports import PortType, port_type_named, register_port_type
-from .regressor import Regressor, regressor_node
+from facegraph.engine import hookspecs
+from facegraph.engine.errors import FacegraphError, did_you_mean
+from facegraph.engine.node import Node
+from facegraph.engine.ports import PortType, port_type_named, register_port_type
+from facegraph.engine.regressor import Regressor, regressor_node
 
 # Built-in plugin families, one package each with one implementation per hook (its
 # __init__.py); registered exactly like third-party plugins.
@@ -89,7 +89,7 @@ class Registry:
 
     def add_model(self, entry, plugin: str) -> None:
         """A plugin's model-store entry (a ModelSpec): `facegraph models install NAME` fetches and verifies it."""
-        from .models import CATALOGUE, ModelSpec
+        from facegraph.engine.models import CATALOGUE, ModelSpec
 
         if not isinstance(entry, ModelSpec):
             raise PluginError(f"plugin '{plugin}': facegraph_models returned {entry!r}, expected ModelSpec")

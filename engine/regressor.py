@@ -21,10 +21,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from .config import Schema
-from .face_values import Expression, Face, FaceExpression, FaceLandmarks
-from .node import Input, Node, Output
-from .ports import EXPRESSION, FACES, FRAME, LANDMARK_SET, LANDMARKS
+from facegraph.engine.config import Schema
+from facegraph.engine.face_values import Expression, Face, FaceExpression, FaceLandmarks
+from facegraph.engine.node import Input, Node, Output
+from facegraph.engine.ports import EXPRESSION, FACES, FRAME, LANDMARK_SET, LANDMARKS
 
 NEEDS = ("frame", "landmarks", "faces")
 IMAGE, VIDEO = "image", "video"

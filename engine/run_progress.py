@@ -11,8 +11,8 @@ import logging
 import sys
 import time
 
-from .node import Source
-from .progress import Progress
+from facegraph.engine.node import Source
+from facegraph.engine.progress import Progress
 
 
 class RunProgress:

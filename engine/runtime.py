@@ -8,14 +8,14 @@ import threading
 import time
 from dataclasses import dataclass
 
-from .edges import LATEST, Edge, Inbox, edge_queue
-from .errors import FacegraphError, FatalNodeError, NodeError
-from .graph import Graph, is_sink
-from .node import Node, NodeContext, Source
-from .packet import Packet
-from .run_progress import RunProgress
-from .stats import GraphStats, LatencyRecorder, NodeStats
-from .timers import Timers
+from facegraph.engine.edges import LATEST, Edge, Inbox, edge_queue
+from facegraph.engine.errors import FacegraphError, FatalNodeError, NodeError
+from facegraph.engine.graph import Graph, is_sink
+from facegraph.engine.node import Node, NodeContext, Source
+from facegraph.engine.packet import Packet
+from facegraph.engine.run_progress import RunProgress
+from facegraph.engine.stats import GraphStats, LatencyRecorder, NodeStats
+from facegraph.engine.timers import Timers
 
 log = logging.getLogger("facegraph")
 

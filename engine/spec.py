@@ -9,9 +9,9 @@ from typing import Any
 
 import yaml
 
-from .errors import GraphError, GraphErrors, did_you_mean
-from .files import MB, read_text_limited
-from .yaml_text import load_yaml, scalar
+from facegraph.engine.errors import GraphError, GraphErrors, did_you_mean
+from facegraph.engine.files import MB, read_text_limited
+from facegraph.engine.yaml_text import load_yaml, scalar
 
 MODES = ("live", "offline")
 POLICIES = ("latest", "block")

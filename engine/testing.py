@@ -25,13 +25,13 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from .config import Field, Schema
-from .errors import ConfigError
-from .node import Input, Node, NodeContext, Output, Sink, Source
-from .packet import Packet
-from .ports import ANY, PortType, port_type_named, port_type_names
-from .stats import GraphStats
-from .timers import Timers
+from facegraph.engine.config import Field, Schema
+from facegraph.engine.errors import ConfigError
+from facegraph.engine.node import Input, Node, NodeContext, Output, Sink, Source
+from facegraph.engine.packet import Packet
+from facegraph.engine.ports import ANY, PortType, port_type_named, port_type_names
+from facegraph.engine.stats import GraphStats
+from facegraph.engine.timers import Timers
 
 
 @dataclass(frozen=True)
@@ -150,7 +150,7 @@ def _graph_with_taps(nodes: list[dict] | dict, taps: str | Iterable[str], mode: 
                      extra_types: Iterable[type[Node]], policy: str | None = None, capacity: int | None = None,
                      ms: float = 0.0):
     """Build the graph plus one collector per tap: (graph, {tap or collect node id: its received list})."""
-    from .graph import build_graph
+    from facegraph.engine.graph import build_graph
 
     spec = dict(nodes) if isinstance(nodes, dict) else {"version": 1, "mode": mode, "nodes": list(nodes)}
     taps = [taps] if isinstance(taps, str) else list(taps)
@@ -187,7 +187,7 @@ def run_node(node: str | type[Node], config: Mapping[str, Any] | None = None,
     input port declares. The Run's outputs are keyed by the node's output port names
     (`run.values`: the first output's values).
     """
-    from .registry import load_registry
+    from facegraph.engine.registry import load_registry
 
     extra = list(extra_types)
     if isinstance(node, type):
@@ -225,7 +225,7 @@ class Running:
     def __init__(self, nodes: list[dict] | dict, tap: str | None = None, mode: str = "offline",
                  extra_types: Iterable[type[Node]] = (), capacity: int | None = None, ms: float = 0.0):
         """`capacity` makes the tap's collector a blocking queue of that size; `ms` a slow one."""
-        from .runtime import Runtime
+        from facegraph.engine.runtime import Runtime
 
         policy = "block" if capacity is not None else None
         graph, received = _graph_with_taps(nodes, [tap] if tap else [], mode, extra_types, policy, capacity, ms)

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .face_values import Gaze, Pose
+from facegraph.engine.face_values import Gaze, Pose
 
 
 @dataclass(frozen=True, slots=True)

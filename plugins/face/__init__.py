@@ -13,8 +13,8 @@ from facegraph.engine.hookspecs import hookimpl
 def facegraph_node_types():
     """This family's node types; imported here, not at package import, so that a module of
     the family can import another family's module without a cycle."""
-    from .detector_blazeface import BlazeFaceNode
-    from .landmarks_facemesh import FaceMeshNode
+    from facegraph.plugins.face.detector_blazeface import BlazeFaceNode
+    from facegraph.plugins.face.landmarks_facemesh import FaceMeshNode
     return [BlazeFaceNode, FaceMeshNode]
 
 
@@ -22,9 +22,9 @@ def facegraph_node_types():
 def facegraph_regressors():
     """This family's stage-1 regressors; imported here, not at package import, so that a module of
     the family can import another family's module without a cycle."""
-    from .regressor_appearance import AppearanceRegressor
-    from .regressor_blendshapes import BlendshapesRegressor
-    from .regressor_deep3d import Deep3DRegressor
-    from .regressor_geometry import GeometryRegressor
-    from .regressor_tddfa import TddfaRegressor
+    from facegraph.plugins.face.regressor_appearance import AppearanceRegressor
+    from facegraph.plugins.face.regressor_blendshapes import BlendshapesRegressor
+    from facegraph.plugins.face.regressor_deep3d import Deep3DRegressor
+    from facegraph.plugins.face.regressor_geometry import GeometryRegressor
+    from facegraph.plugins.face.regressor_tddfa import TddfaRegressor
     return [AppearanceRegressor, BlendshapesRegressor, Deep3DRegressor, GeometryRegressor, TddfaRegressor]

@@ -23,7 +23,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .alignment import STABLE_POINTS
+from facegraph.plugins.face.alignment import STABLE_POINTS
 
 SIZE = 128          # crop side, pixels: a 5-8 px cell per eye fold at webcam face sizes
 MARGIN = 0.06       # of the crop left around the canonical face's bounding box
@@ -38,7 +38,7 @@ class AlignedCrop:
 
     def __init__(self, template_xy: np.ndarray | None = None, size: int = SIZE):
         if template_xy is None:
-            from .neutral import generic_neutral
+            from facegraph.plugins.face.neutral import generic_neutral
 
             template_xy = generic_neutral()[:, :2]
         points = np.asarray(template_xy, np.float64)[:468]

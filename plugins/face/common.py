@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from facegraph.engine import Field
 
-from .bundle import BACKENDS
+from facegraph.plugins.face.bundle import BACKENDS
 
 from facegraph.engine.ports import LANDMARK_SET  # noqa: F401  (the face nodes import it from here)
 

@@ -8,11 +8,11 @@ from facegraph.engine import Field, Input, Node, Output, Schema
 from facegraph.engine.face_values import Face, Faces
 from facegraph.engine.ports import FACES, FRAME
 
-from . import bundle
-from .blazeface import BlazeFace
-from .common import backend_field, model_field, threads_field
-from .crops import check_frame
-from .track_ids import TrackIds
+from facegraph.plugins.face import bundle
+from facegraph.plugins.face.blazeface import BlazeFace
+from facegraph.plugins.face.common import backend_field, model_field, threads_field
+from facegraph.plugins.face.crops import check_frame
+from facegraph.plugins.face.track_ids import TrackIds
 
 
 class BlazeFaceNode(Node):

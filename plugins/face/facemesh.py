@@ -21,13 +21,13 @@ import numpy as np
 
 from facegraph.engine.inference import Model
 
-from . import bundle
-from . import mirror as pairing
-from .blazeface import Detection
-from .crops import NormRect, detection_roi, image_to_tensor, landmarks_roi, project_from_roi
-from .nms import iou_matrix
-from .smoothing import LandmarkSmoother
-from .track_ids import TrackIds
+from facegraph.plugins.face import bundle
+from facegraph.plugins.face import mirror as pairing
+from facegraph.plugins.face.blazeface import Detection
+from facegraph.plugins.face.crops import NormRect, detection_roi, image_to_tensor, landmarks_roi, project_from_roi
+from facegraph.plugins.face.nms import iou_matrix
+from facegraph.plugins.face.smoothing import LandmarkSmoother
+from facegraph.plugins.face.track_ids import TrackIds
 
 INPUT_SIZE = 256
 NUM_LANDMARKS = 478

@@ -34,12 +34,12 @@ from facegraph.engine import Field, Input, Node, NodeError, Output, Schema
 from facegraph.engine.face_values import FaceLandmarks, Landmarks
 from facegraph.engine.ports import FACES, FRAME, LANDMARKS
 
-from . import bundle
-from .blazeface import BlazeFace, Detection
-from .common import LANDMARK_SET, backend_field, model_field, resolve_running_mode, running_mode_field, threads_field
-from .crops import check_frame
-from .facemesh import FaceTracker, load_face_mesh
-from .mirror import usable_cores
+from facegraph.plugins.face import bundle
+from facegraph.plugins.face.blazeface import BlazeFace, Detection
+from facegraph.plugins.face.common import LANDMARK_SET, backend_field, model_field, resolve_running_mode, running_mode_field, threads_field
+from facegraph.plugins.face.crops import check_frame
+from facegraph.plugins.face.facemesh import FaceTracker, load_face_mesh
+from facegraph.plugins.face.mirror import usable_cores
 
 
 class FaceMeshNode(Node):

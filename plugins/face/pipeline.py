@@ -19,13 +19,13 @@ import numpy as np
 
 from facegraph.engine.face_values import FaceExpression, FaceLandmarks
 
-from . import bundle
-from .blazeface import BlazeFace
-from .blendshapes import Blendshapes
-from .crops import check_frame
-from .facemesh import FaceTracker, load_face_mesh
-from .geometry import parse_canonical_face
-from .pose import PoseSolver
+from facegraph.plugins.face import bundle
+from facegraph.plugins.face.blazeface import BlazeFace
+from facegraph.plugins.face.blendshapes import Blendshapes
+from facegraph.plugins.face.crops import check_frame
+from facegraph.plugins.face.facemesh import FaceTracker, load_face_mesh
+from facegraph.plugins.face.geometry import parse_canonical_face
+from facegraph.plugins.face.pose import PoseSolver
 from facegraph.engine.regressor import FaceInput, Regressor
 
 

@@ -17,10 +17,10 @@ from facegraph.engine.regressor import VIDEO
 
 from facegraph.engine import Field, Schema
 
-from .appearance import DIMENSIONS, LBP_DIMENSIONS, AlignedCrop, describe, describe_lbp
-from .blendshapes import NAMES as SCORE_NAMES
-from .neutral import generic_neutral
-from .regressor_geometry import OFFSET_NAMES, GeometryRegressor
+from facegraph.plugins.face.appearance import DIMENSIONS, LBP_DIMENSIONS, AlignedCrop, describe, describe_lbp
+from facegraph.plugins.face.blendshapes import NAMES as SCORE_NAMES
+from facegraph.plugins.face.neutral import generic_neutral
+from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES, GeometryRegressor
 
 SET_NAME = "facegraph.geometry478+appearance"
 LOOK_NAMES = tuple(f"h{i:04d}" for i in range(DIMENSIONS))

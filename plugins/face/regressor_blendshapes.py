@@ -7,11 +7,11 @@ import numpy as np
 from facegraph.engine import Field, Schema
 from facegraph.engine.face_values import FaceExpression, Pose
 
-from . import bundle
-from .blendshapes import NAMES, SET_NAME, Blendshapes
-from .common import backend_field, model_field, threads_field
-from .geometry import parse_canonical_face
-from .pose import PoseSolver, euler_degrees
+from facegraph.plugins.face import bundle
+from facegraph.plugins.face.blendshapes import NAMES, SET_NAME, Blendshapes
+from facegraph.plugins.face.common import backend_field, model_field, threads_field
+from facegraph.plugins.face.geometry import parse_canonical_face
+from facegraph.plugins.face.pose import PoseSolver, euler_degrees
 from facegraph.engine.regressor import VIDEO, FaceInput, Regressor
 
 

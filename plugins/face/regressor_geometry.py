@@ -34,13 +34,13 @@ from facegraph.engine import ConfigError, Field, NodeError, Schema
 from facegraph.engine.face_values import FaceExpression
 from facegraph.plugins.filters import calibration_store as store
 
-from . import bundle
-from .alignment import POINTS, CanonicalFrame, check_points
-from .blendshapes import NAMES as SCORE_NAMES
-from .blendshapes import Blendshapes
-from .regressor_blendshapes import HeadPose
-from .common import backend_field, model_field, threads_field
-from .neutral import NeutralEstimate, generic_neutral
+from facegraph.plugins.face import bundle
+from facegraph.plugins.face.alignment import POINTS, CanonicalFrame, check_points
+from facegraph.plugins.face.blendshapes import NAMES as SCORE_NAMES
+from facegraph.plugins.face.blendshapes import Blendshapes
+from facegraph.plugins.face.regressor_blendshapes import HeadPose
+from facegraph.plugins.face.common import backend_field, model_field, threads_field
+from facegraph.plugins.face.neutral import NeutralEstimate, generic_neutral
 from facegraph.engine.regressor import VIDEO, FaceInput, Regressor
 
 log = logging.getLogger("facegraph")
@@ -253,7 +253,7 @@ class GeometryRegressor(Regressor):
     def fitted_neutral(self, points: np.ndarray) -> CanonicalFrame:
         """This face's own neutral, fitted from its offsets against the generic face (still_neutral.py)."""
         if self.still is None:
-            from .still_neutral import StillNeutral
+            from facegraph.plugins.face.still_neutral import StillNeutral
 
             self.still = StillNeutral.load()
         generic_offsets = self.generic.offsets(points).reshape(-1) * PERCENT
@@ -327,9 +327,9 @@ def neutral_readings(path: str, model: str = "") -> tuple[np.ndarray, np.ndarray
     unreadable or faceless."""
     from facegraph.plugins.sources.image import read_image
 
-    from . import mirror as pairing
-    from .facemesh import FaceMesh
-    from .pipeline import FaceLandmarker
+    from facegraph.plugins.face import mirror as pairing
+    from facegraph.plugins.face.facemesh import FaceMesh
+    from facegraph.plugins.face.pipeline import FaceLandmarker
 
     image = read_image(path) if path else None
     if image is None:

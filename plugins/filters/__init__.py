@@ -12,10 +12,10 @@ from facegraph.engine.hookspecs import hookimpl
 def facegraph_node_types():
     """This family's node types; imported here, not at package import, so that a module of
     the family can import another family's module without a cycle."""
-    from .calibrate import CalibrateFilter
-    from .ema import EmaFilter
-    from .hold import HoldFilter
-    from .mirror import MirrorFilter
-    from .one_euro import OneEuroFilter
-    from .remap import RemapFilter
+    from facegraph.plugins.filters.calibrate import CalibrateFilter
+    from facegraph.plugins.filters.ema import EmaFilter
+    from facegraph.plugins.filters.hold import HoldFilter
+    from facegraph.plugins.filters.mirror import MirrorFilter
+    from facegraph.plugins.filters.one_euro import OneEuroFilter
+    from facegraph.plugins.filters.remap import RemapFilter
     return [CalibrateFilter, EmaFilter, HoldFilter, MirrorFilter, OneEuroFilter, RemapFilter]

@@ -23,9 +23,9 @@ import numpy as np
 from facegraph.engine import ConfigError, Field, NodeError, Schema
 from facegraph.engine.face_values import Expression
 
-from . import calibration_store as store
-from .channels import ChannelFilter, has_face, map_tracks
-from .osc_trigger import OscTrigger
+from facegraph.plugins.filters import calibration_store as store
+from facegraph.plugins.filters.channels import ChannelFilter, has_face, map_tracks
+from facegraph.plugins.filters.osc_trigger import OscTrigger
 
 log = logging.getLogger("facegraph")
 

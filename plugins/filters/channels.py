@@ -24,7 +24,7 @@ from facegraph.engine.packet import Packet
 from facegraph.engine.ports import EXPRESSION, WEIGHTS, SameAs, one_of
 from facegraph.engine.values import Weights
 
-from .pose import pose_is_finite, pose_to_vector, vector_to_pose
+from facegraph.plugins.filters.pose import pose_is_finite, pose_to_vector, vector_to_pose
 
 WEIGHTS_OR_EXPRESSION = one_of(WEIGHTS, EXPRESSION)
 WEIGHTS_KEY = ""

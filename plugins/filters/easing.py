@@ -9,7 +9,7 @@ import numpy as np
 from facegraph.engine.face_values import Expression
 from facegraph.engine.values import Weights
 
-from .pose import blend_pose, ease_pose
+from facegraph.plugins.filters.pose import blend_pose, ease_pose
 
 EASINGS = ("linear", "smoothstep")
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from facegraph.engine import ConfigError, Field, Schema
 
-from .channels import SmoothingFilter
-from .smoothing import Ema
+from facegraph.plugins.filters.channels import SmoothingFilter
+from facegraph.plugins.filters.smoothing import Ema
 
 DEFAULT_ALPHA = 0.5
 

@@ -28,8 +28,8 @@ from collections.abc import Callable
 from facegraph.engine import Field, Schema
 from facegraph.engine.values import Weights
 
-from .channels import ChannelFilter, has_face
-from .easing import EASINGS, blend_values, ease, scale_value
+from facegraph.plugins.filters.channels import ChannelFilter, has_face
+from facegraph.plugins.filters.easing import EASINGS, blend_values, ease, scale_value
 
 
 class HoldState:

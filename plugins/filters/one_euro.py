@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from facegraph.engine import Field, Schema
 
-from .channels import SmoothingFilter
-from .smoothing import OneEuro
+from facegraph.plugins.filters.channels import SmoothingFilter
+from facegraph.plugins.filters.smoothing import OneEuro
 
 
 class OneEuroFilter(SmoothingFilter):

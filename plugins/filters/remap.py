@@ -10,8 +10,8 @@ import numpy as np
 from facegraph.engine import ConfigError, Field, Schema
 from facegraph.engine.errors import did_you_mean
 
-from .channels import ChannelFilter
-from .easing import smoothstep
+from facegraph.plugins.filters.channels import ChannelFilter
+from facegraph.plugins.filters.easing import smoothstep
 
 log = logging.getLogger("facegraph")
 

@@ -7,9 +7,9 @@ from facegraph.engine.hookspecs import hookimpl
 def facegraph_node_types():
     """This family's node types; imported here, not at package import, so that a module of
     the family can import another family's module without a cycle."""
-    from .calibration_sink import CalibrationSink
-    from .linear import LinearMapper
-    from .mlp import MlpMapper
-    from .rename import RenameMapper
-    from .vrm import VrmMapper
+    from facegraph.plugins.mappers.calibration_sink import CalibrationSink
+    from facegraph.plugins.mappers.linear import LinearMapper
+    from facegraph.plugins.mappers.mlp import MlpMapper
+    from facegraph.plugins.mappers.rename import RenameMapper
+    from facegraph.plugins.mappers.vrm import VrmMapper
     return [CalibrationSink, LinearMapper, MlpMapper, RenameMapper, VrmMapper]

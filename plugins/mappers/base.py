@@ -23,7 +23,7 @@ from facegraph.engine.face_values import Expression, FaceExpression
 from facegraph.engine.ports import EXPRESSION, WEIGHTS
 from facegraph.engine.values import Weights
 
-from .gaze import GazeReader
+from facegraph.plugins.mappers.gaze import GazeReader
 
 
 def _face_choice(value) -> str | None:

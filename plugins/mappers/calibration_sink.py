@@ -21,11 +21,11 @@ from facegraph.engine.face_values import Expression
 from facegraph.engine.ports import EXPRESSION
 from facegraph.plugins.filters import calibration_store as store
 
-from . import adapt, calibration
-from .base import FACE_FIELD, column_index, pick_face
-from .files import MapperFileError
-from .poses import Pose, poses_for
-from .routine import Routine
+from facegraph.plugins.mappers import adapt, calibration
+from facegraph.plugins.mappers.base import FACE_FIELD, column_index, pick_face
+from facegraph.plugins.mappers.files import MapperFileError
+from facegraph.plugins.mappers.poses import Pose, poses_for
+from facegraph.plugins.mappers.routine import Routine
 
 log = logging.getLogger("facegraph")
 

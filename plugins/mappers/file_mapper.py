@@ -21,9 +21,9 @@ from facegraph.engine.files import inside
 from facegraph.plugins.preview.guard import is_loopback
 from facegraph.engine.ports import EXPRESSION
 
-from .base import Mapper, column_index
-from .control import ControlServer
-from .files import MapperFile, MapperFileError
+from facegraph.plugins.mappers.base import Mapper, column_index
+from facegraph.plugins.mappers.control import ControlServer
+from facegraph.plugins.mappers.files import MapperFile, MapperFileError
 
 log = logging.getLogger("facegraph")
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from facegraph.engine import Field, Schema
 
-from .file_mapper import CONTROL_SCHEMA, FileMapper
-from .files import cached, load_linear
+from facegraph.plugins.mappers.file_mapper import CONTROL_SCHEMA, FileMapper
+from facegraph.plugins.mappers.files import cached, load_linear
 
 
 class LinearMapper(FileMapper):

@@ -8,8 +8,8 @@ from types import SimpleNamespace
 from facegraph.engine import Field, Schema
 from facegraph.plugins.filters.calibration_store import check_name
 
-from .file_mapper import CONTROL_SCHEMA, FileMapper
-from .files import MapperFile, MapperFileError, cached, load_onnx_mapper
+from facegraph.plugins.mappers.file_mapper import CONTROL_SCHEMA, FileMapper
+from facegraph.plugins.mappers.files import MapperFile, MapperFileError, cached, load_onnx_mapper
 
 log = logging.getLogger("facegraph")
 
@@ -40,7 +40,7 @@ class MlpMapper(FileMapper):
     def load_file(cls, config, path) -> MapperFile:
         if not config.calibration:
             return cached(load_onnx_mapper, path, config.backend)
-        from .calibration import load_calibrated
+        from facegraph.plugins.mappers.calibration import load_calibrated
 
         return load_calibrated(path, config.calibration, config.dir, config.backend)
 

@@ -11,7 +11,7 @@ from facegraph.engine.errors import ConfigError, did_you_mean
 from facegraph.engine.ports import EXPRESSION
 from facegraph.plugins.face.blendshapes import NAMES as BLENDSHAPE_NAMES
 
-from .base import Mapper, check_regressor_field, column_index
+from facegraph.plugins.mappers.base import Mapper, check_regressor_field, column_index
 
 # Built-in maps: `arkit` keeps MediaPipe's 51 ARKit names as they are (all but its `_neutral`;
 # ARKit's tongueOut has no MediaPipe score), for a Perfect Sync / ARKit-named avatar.

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .adapt import PoseReading, TrainedSolve, moved_enough
-from .poses import Pose
+from facegraph.plugins.mappers.adapt import PoseReading, TrainedSolve, moved_enough
+from facegraph.plugins.mappers.poses import Pose
 
 NEUTRAL_PROMPT = "Relax your face and look at the camera"
 MIN_SHARE = 1 / 3          # of a hold's frames that must show the face

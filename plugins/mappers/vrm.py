@@ -28,7 +28,7 @@ import numpy as np
 from facegraph.engine import Field, Schema
 from facegraph.engine.face_values import FaceExpression
 
-from .base import Mapper
+from facegraph.plugins.mappers.base import Mapper
 
 VRM0 = ("Blink", "Blink_L", "Blink_R", "A", "I", "U", "E", "O", "Joy", "Angry", "Sorrow", "Fun")
 VRM1 = ("blink", "blinkLeft", "blinkRight", "aa", "ih", "ou", "ee", "oh", "happy", "angry", "sad", "relaxed",

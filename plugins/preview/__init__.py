@@ -7,5 +7,5 @@ from facegraph.engine.hookspecs import hookimpl
 def facegraph_node_types():
     """This family's node types; imported here, not at package import, so that a module of
     the family can import another family's module without a cycle."""
-    from .sink_preview import PreviewSink
+    from facegraph.plugins.preview.sink_preview import PreviewSink
     return [PreviewSink]

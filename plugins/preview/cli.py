@@ -41,8 +41,8 @@ def run(args: argparse.Namespace) -> int:
     """Validate the graph, add the preview node, run until the graph ends or Ctrl-C."""
     from facegraph.engine.runtime import EXIT_OK, EXIT_SIGINT, RunResult
 
-    from .guard import is_loopback
-    from .insert import PREVIEW_ID, PreviewOptions, insert_preview
+    from facegraph.plugins.preview.guard import is_loopback
+    from facegraph.plugins.preview.insert import PREVIEW_ID, PreviewOptions, insert_preview
 
     if not is_loopback(args.host) and not args.remote:
         raise FacegraphError(f"--host {args.host}: not a loopback address; add --remote to serve other machines "

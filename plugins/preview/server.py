@@ -29,9 +29,9 @@ from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Response
 from websockets.sync.server import serve
 
-from .guard import Guard
-from .rig_asset import TYPES, RigAsset
-from .viewer import Viewer
+from facegraph.plugins.preview.guard import Guard
+from facegraph.plugins.preview.rig_asset import TYPES, RigAsset
+from facegraph.plugins.preview.viewer import Viewer
 
 log = logging.getLogger("facegraph")
 # websockets logs every HTTP answer at INFO ("connection rejected (200 OK)"); keep only its warnings

@@ -25,9 +25,9 @@ from facegraph.plugins.filters import calibration_store as store
 from facegraph.plugins.net.latest_slot import LatestSlot
 from facegraph.plugins.rigs.rig import RigError, load_rig
 
-from . import controls
-from .guard import is_loopback
-from .rig_asset import load_rig_asset
+from facegraph.plugins.preview import controls
+from facegraph.plugins.preview.guard import is_loopback
+from facegraph.plugins.preview.rig_asset import load_rig_asset
 
 log = logging.getLogger("facegraph")
 
@@ -141,7 +141,7 @@ class PreviewSink(Sink):
 
     def open(self, ctx):
         super().open(ctx)
-        from .server import PreviewServer   # websockets only when a preview runs
+        from facegraph.plugins.preview.server import PreviewServer   # websockets only when a preview runs
 
         cfg = self.config
         try:

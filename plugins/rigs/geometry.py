@@ -6,9 +6,9 @@ import numpy as np
 
 from facegraph.engine.errors import did_you_mean
 
-from .gltf import read_gltf
-from .obj import read_obj
-from .rig import Geometry, Rig, RigError
+from facegraph.plugins.rigs.gltf import read_gltf
+from facegraph.plugins.rigs.obj import read_obj
+from facegraph.plugins.rigs.rig import Geometry, Rig, RigError
 
 
 def load_geometry(rig: Rig) -> Geometry:

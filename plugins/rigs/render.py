@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import raster
-from .rig import Geometry
-from .view import FRONTAL, View
+from facegraph.plugins.rigs import raster
+from facegraph.plugins.rigs.rig import Geometry
+from facegraph.plugins.rigs.view import FRONTAL, View
 
 
 @dataclass(frozen=True)

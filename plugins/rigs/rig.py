@@ -194,7 +194,7 @@ class Rig:
 
     def geometry(self) -> Geometry:
         if self._geometry is None:
-            from .geometry import load_geometry  # loaders import this module's types
+            from facegraph.plugins.rigs.geometry import load_geometry  # loaders import this module's types
 
             self._geometry = load_geometry(self)
         return self._geometry

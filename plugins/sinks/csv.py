@@ -13,8 +13,8 @@ from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
 from facegraph.engine.errors import FatalNodeError
 from facegraph.engine.ports import WEIGHTS
 
-from .head import live_link_angles
-from .last_line import cut_to_last_line
+from facegraph.plugins.sinks.head import live_link_angles
+from facegraph.plugins.sinks.last_line import cut_to_last_line
 
 log = logging.getLogger("facegraph")
 

@@ -24,8 +24,8 @@ from facegraph.engine.ports import WEIGHTS
 
 from facegraph.plugins.net.udp_peer import TargetRefused, UdpPeer, describe
 
-from .head import usable_gaze, usable_pose
-from .livelink import SHAPES, UDP_NAMES
+from facegraph.plugins.sinks.head import usable_gaze, usable_pose
+from facegraph.plugins.sinks.livelink import SHAPES, UDP_NAMES
 
 log = logging.getLogger("facegraph")
 

@@ -10,7 +10,7 @@ from facegraph.engine import Field, Input, NodeError, Schema, Sink
 from facegraph.engine.errors import FatalNodeError
 from facegraph.engine.values import to_jsonable
 
-from .last_line import cut_to_last_line
+from facegraph.plugins.sinks.last_line import cut_to_last_line
 
 log = logging.getLogger("facegraph")
 

@@ -24,8 +24,8 @@ from facegraph.engine.ports import WEIGHTS
 
 from facegraph.plugins.net.udp_peer import UdpPeer, describe
 
-from .csv import ANGLES_AT, LIVE_LINK_FACE_COLUMNS
-from .head import live_link_angles, usable_gaze, usable_pose
+from facegraph.plugins.sinks.csv import ANGLES_AT, LIVE_LINK_FACE_COLUMNS
+from facegraph.plugins.sinks.head import live_link_angles, usable_gaze, usable_pose
 
 log = logging.getLogger("facegraph")
 

@@ -17,8 +17,8 @@ from facegraph.engine.ports import WEIGHTS
 from facegraph.plugins.net.udp_peer import UdpPeer, describe
 from facegraph.plugins.rigs.rig import RigError
 
-from .head import eye_rotation, fraction, quaternion_xyzw, to_unity, usable_gaze, usable_pose
-from .vmc_avatar import STANDARD, AvatarError, rest_positions
+from facegraph.plugins.sinks.head import eye_rotation, fraction, quaternion_xyzw, to_unity, usable_gaze, usable_pose
+from facegraph.plugins.sinks.vmc_avatar import STANDARD, AvatarError, rest_positions
 
 log = logging.getLogger("facegraph")
 

@@ -29,7 +29,7 @@ from facegraph.plugins.net.latest_slot import LatestSlot
 from facegraph.plugins.net.vtubestudio_api import (REQUIRES_AUTHENTICATION, TOKEN_DENIED, Session, TokenStore,
                                                    VtsApiError, VtsAuthError, VtsUnavailable)
 
-from .head import usable_gaze, usable_pose
+from facegraph.plugins.sinks.head import usable_gaze, usable_pose
 
 log = logging.getLogger("facegraph")
 

@@ -11,7 +11,7 @@ import cv2
 from facegraph.engine import ConfigError, Field, NodeError, Output, Schema, Source
 from facegraph.engine.ports import FRAME
 
-from .camera_backends import BACKENDS, BackendError, Plan, devices_line, list_devices, plan
+from facegraph.plugins.sources.camera_backends import BACKENDS, BackendError, Plan, devices_line, list_devices, plan
 
 __all__ = ["CameraSource", "list_devices"]   # list_devices: importers of the Linux-only era
 

@@ -195,7 +195,7 @@ def _summary(report: dict) -> str:
 def train(args: argparse.Namespace) -> int:
     from facegraph.plugins.rigs.rig import load_rig
 
-    from .trainer import TrainOptions, train_rig
+    from facegraph.plugins.training.trainer import TrainOptions, train_rig
 
     _check(args)
     rig = load_rig(args.rig)
@@ -216,7 +216,7 @@ def evaluate(args: argparse.Namespace) -> int:
 
     from facegraph.plugins.rigs.people import PERFORMER_STREAM
 
-    from .trainer import EvalOptions, evaluate as run_eval
+    from facegraph.plugins.training.trainer import EvalOptions, evaluate as run_eval
 
     _check(args)
     rig = load_rig(args.rig)

@@ -40,7 +40,7 @@ from facegraph.engine.errors import FacegraphError
 from facegraph.plugins.rigs.people import TRAINING_STREAM
 from facegraph.plugins.rigs.view import FRONTAL
 
-from .stage1 import Stage1, Stage1Info
+from facegraph.plugins.training.stage1 import Stage1, Stage1Info
 
 ROUTES = ("builtin", "geometric", "maya")
 CHUNK = 32  # samples per pool task: small enough for a live progress line, big enough to amortise IPC
@@ -261,7 +261,7 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
         bundle.member(model, bundle.LANDMARKS)  # install / check the model here: one clear line, not a worker traceback
         rig.geometry()                           # the same for a broken geometry file
     if route == "builtin" and engine == "ray":
-        from .ray_pool import ray_features
+        from facegraph.plugins.training.ray_pool import ray_features
 
         features, found = ray_features(rig, weights, info, size, workers, model, views, neutral, address, report,
                                        mirror, people)

@@ -10,8 +10,8 @@ import numpy as np
 import onnx
 from onnx import TensorProto, helper, numpy_helper
 
-from .blend_solve import BlendSolve
-from .mlp import LEAKY_SLOPE, MLP
+from facegraph.plugins.training.blend_solve import BlendSolve
+from facegraph.plugins.training.mlp import LEAKY_SLOPE, MLP
 
 OPSET = 17
 

@@ -29,8 +29,8 @@ import numpy as np
 from facegraph.engine.errors import FacegraphError
 from facegraph.engine.files import read_limited
 
-from . import dataset
-from .stage1 import Stage1Info
+from facegraph.plugins.training import dataset
+from facegraph.plugins.training.stage1 import Stage1Info
 
 MAX_RIG_BYTES = 256 * 1024 * 1024
 RESTARTS = 3          # lost actors replaced, per worker, before giving up (each reruns only its chunks)

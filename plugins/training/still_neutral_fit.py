@@ -29,9 +29,9 @@ def offsets(rig_path: str, people: int, expressions: int, workers: int, seed: in
     from facegraph.plugins.rigs.rig import load_rig
     from facegraph.plugins.rigs.view import sample_views
 
-    from .dataset import PeopleSpec, build_features
-    from .sampling import sample_weights
-    from .stage1 import resolve
+    from facegraph.plugins.training.dataset import PeopleSpec, build_features
+    from facegraph.plugins.training.sampling import sample_weights
+    from facegraph.plugins.training.stage1 import resolve
 
     rig = load_rig(rig_path)
     info = resolve("geometry", still_neutral=False)   # the identities: read against the generic face itself

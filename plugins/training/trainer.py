@@ -23,17 +23,17 @@ import numpy as np
 
 from facegraph.engine.errors import FacegraphError
 
-from .blend_solve import BlendSolve
-from .dataset import build_features
-from .export import save_mapper
-from .mlp import MLPConfig, TrainResult, train
-from .progress import Progress
-from .report_picture import write_picture
-from .views_report import condition_report, view_table
+from facegraph.plugins.training.blend_solve import BlendSolve
+from facegraph.plugins.training.dataset import build_features
+from facegraph.plugins.training.export import save_mapper
+from facegraph.plugins.training.mlp import MLPConfig, TrainResult, train
+from facegraph.plugins.training.progress import Progress
+from facegraph.plugins.training.report_picture import write_picture
+from facegraph.plugins.training.views_report import condition_report, view_table
 from facegraph.plugins.rigs.view import sample_views
-from .sampling import dense_weights, sample_weights
-from .stage1 import resolve
-from .dataset import PeopleSpec
+from facegraph.plugins.training.sampling import dense_weights, sample_weights
+from facegraph.plugins.training.stage1 import resolve
+from facegraph.plugins.training.dataset import PeopleSpec
 from facegraph.plugins.rigs.people import PERFORMER_STREAM, TRAINING_STREAM
 
 DATA_VERSION = 1
@@ -143,7 +143,7 @@ class DataSet:
 def _renderer_context(rig, options: DataOptions):
     if options.renderer != "maya":
         return None
-    from .maya_render import MayaRenderer
+    from facegraph.plugins.training.maya_render import MayaRenderer
 
     return MayaRenderer(rig, options.maya_host, options.maya_port, options.size, options.maya_camera)
 
