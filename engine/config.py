@@ -47,7 +47,7 @@ class Field:
     `check` is an extra validator returning an error message or None. `file` is "read" or
     "write" for a field that names a file the node reads or writes: `facegraph batch` points a
     source's read field at each input and the write fields at per-input outputs, and ships the
-    other read files to Ray workers (engine/batch_plan.py).
+    other read files to Ray workers (engine/batch/plan.py).
     """
 
     kind: type | tuple[type, ...]

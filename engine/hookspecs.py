@@ -28,4 +28,4 @@ def facegraph_models():
 
 @hookspec
 def facegraph_cli_commands():
-    """Return a list of Command(add_parser, run) (engine/commands.py): `facegraph NAME ...` subcommands."""
+    """Return a list of Command(add_parser, run) (engine/cli/commands.py): `facegraph NAME ...` subcommands."""

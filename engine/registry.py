@@ -16,10 +16,11 @@ from facegraph.engine.node import Node
 from facegraph.engine.ports import PortType, port_type_named, register_port_type
 from facegraph.engine.regressor import Regressor, regressor_node
 
-# Built-in plugin families, one package each with one implementation per hook (its
-# __init__.py); registered exactly like third-party plugins.
-BUILTIN_PLUGINS: tuple[str, ...] = tuple(f"facegraph.plugins.{family}" for family in (
-    "sources", "util", "sinks", "face", "filters", "animate", "mappers", "preview",
+# The one list of built-ins: the engine's commands, then the plugin families. Each is a package
+# whose __init__.py implements that family's hooks (node types, regressors, port types, models,
+# commands), registered exactly like third-party plugins.
+BUILTIN_PLUGINS: tuple[str, ...] = ("facegraph.engine.cli",) + tuple(f"facegraph.plugins.{family}" for family in (
+    "sources", "util", "sinks", "face", "filters", "animate", "mappers", "preview", "net", "training",
 ))
 
 ENTRY_POINT_GROUP = "facegraph"

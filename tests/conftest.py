@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from facegraph.engine.cli import main as cli_main
+from facegraph.engine.cli.main import main as cli_main
 
 REPO = Path(__file__).resolve().parents[1]
 

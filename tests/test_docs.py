@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from facegraph.engine.reference import node_reference
+from facegraph.engine.cli.reference import node_reference
 from facegraph.engine.registry import load_registry
 
 REPO = Path(__file__).resolve().parents[1]
@@ -19,7 +19,7 @@ REFERENCE = REPO / "docs" / "nodes-reference.md"
 
 def test_the_node_reference_is_what_the_registry_says():
     assert REFERENCE.read_text(encoding="utf-8") == node_reference(), (
-        "docs/nodes-reference.md is stale: .venv/bin/python -m facegraph.engine.reference > docs/nodes-reference.md")
+        "docs/nodes-reference.md is stale: .venv/bin/python -m facegraph.engine.cli.reference > docs/nodes-reference.md")
 
 
 def test_every_node_type_port_and_field_is_documented():

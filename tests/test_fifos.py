@@ -31,7 +31,7 @@ def test_a_fifo_as_rig_render_weights_is_one_line(cli, tmp_path):
 
 
 def test_a_fifo_among_batch_inputs_is_one_line(tmp_path):
-    from facegraph.engine.batch_plan import find_inputs
+    from facegraph.engine.batch.plan import find_inputs
     from facegraph.engine.errors import FacegraphError
 
     (tmp_path / "a.mp4").write_bytes(b"")

@@ -13,3 +13,10 @@ def facegraph_node_types():
     from facegraph.plugins.mappers.rename import RenameMapper
     from facegraph.plugins.mappers.vrm import VrmMapper
     return [CalibrationSink, LinearMapper, MlpMapper, RenameMapper, VrmMapper]
+
+
+@hookimpl
+def facegraph_cli_commands():
+    """This family's `facegraph` subcommands (imported when the parser is built)."""
+    from facegraph.plugins.mappers.calibrate_command import COMMAND as calibrate
+    return [calibrate]

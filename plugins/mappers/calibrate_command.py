@@ -12,9 +12,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from facegraph.engine.commands import Command
+from facegraph.engine.cli.commands import Command
 from facegraph.engine.errors import FacegraphError, GraphError
-from facegraph.engine.hookspecs import hookimpl
 
 NODE_ID = "calibration"
 NEUTRAL_TYPES = ("regressor.geometry", "regressor.appearance")
@@ -94,6 +93,4 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-@hookimpl
-def facegraph_cli_commands():
-    return [Command(add_parser, run)]
+COMMAND = Command(add_parser, run)

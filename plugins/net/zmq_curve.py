@@ -1,4 +1,4 @@
-"""CURVE authentication and encryption for sink.zmq / source.zmq (keys from engine/keys.py).
+"""CURVE authentication and encryption for sink.zmq / source.zmq (keys from plugins/net/keys.py).
 
 The end that binds is the CURVE server: it names its own key pair (`curve_key`) and the public
 keys of the peers it lets in (`curve_clients`); a ZAP handler (pyzmq's ThreadAuthenticator)
@@ -14,7 +14,7 @@ import logging
 import threading
 
 from facegraph.engine import ConfigError, Field
-from facegraph.engine.keys import KeyStoreError, public_key, secret_pair
+from facegraph.plugins.net.keys import KeyStoreError, public_key, secret_pair
 
 log = logging.getLogger("facegraph")
 

@@ -9,3 +9,10 @@ def facegraph_node_types():
     the family can import another family's module without a cycle."""
     from facegraph.plugins.preview.sink_preview import PreviewSink
     return [PreviewSink]
+
+
+@hookimpl
+def facegraph_cli_commands():
+    """This family's `facegraph` subcommands (imported when the parser is built)."""
+    from facegraph.plugins.preview.preview_command import COMMAND as preview
+    return [preview]

@@ -17,10 +17,13 @@ image's right), its elevation tilts it up; `light_intensity` scales the direct l
 
 from __future__ import annotations
 
+import argparse
 import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from facegraph.engine.errors import FacegraphError
 
 # the ranges of sample_views: small head turns and the framing and light of a webcam
 RANGES = {"yaw": 15.0, "pitch": 15.0, "roll": 10.0}
@@ -110,3 +113,39 @@ def sample_views(count: int, seed: int, frontal_fraction: float = FRONTAL_FRACTI
             light_intensity=round(0.95 + 0.25 * draws[8], 3), ambient=round(0.35 + 0.1 * rng.uniform(-1, 1), 3),
             background=(round(grey + tint[0], 3), round(grey, 3), round(grey + tint[1], 3))))
     return views
+
+
+def view_arguments(parser: argparse.ArgumentParser) -> None:
+    """Camera conditions of a render (plugins/rigs/view.py): head turn, framing, light, background."""
+    group = parser.add_argument_group("camera conditions (default: the rig's frontal render)")
+    for name, unit in (("yaw", "degrees, + turns the face toward the image's right"),
+                       ("pitch", "degrees, + tilts the face down"), ("roll", "degrees, + counter-clockwise"),
+                       ("zoom", "face size relative to the rig's framing"),
+                       ("light-azimuth", "degrees, + lights from the image's right"),
+                       ("light-elevation", "degrees, + lights from above"),
+                       ("light-intensity", "direct light scale (1 = the rig's)"),
+                       ("ambient", "ambient light in [0, 1]")):
+        group.add_argument(f"--{name}", type=float, default=None, help=unit)
+    group.add_argument("--shift", type=float, nargs=2, default=None, metavar=("X", "Y"),
+                       help="move the face by a fraction of the image (x right, y down)")
+    group.add_argument("--background", type=float, nargs=3, default=None, metavar=("R", "G", "B"),
+                       help="background colour, each in [0, 1]")
+
+
+def view_from_args(args: argparse.Namespace):
+    """The View the arguments ask for, or None when none was given (frontal)."""
+    given = {k: getattr(args, k) for k in ("yaw", "pitch", "roll", "zoom", "light_azimuth", "light_elevation",
+                                          "light_intensity", "ambient", "shift", "background")
+             if getattr(args, k, None) is not None}
+    if not given:
+        return None
+    for key, low, high in (("yaw", -90, 90), ("pitch", -90, 90), ("roll", -180, 180), ("zoom", 0.1, 10),
+                           ("light_intensity", 0, 10), ("ambient", 0, 1)):
+        if key in given and not low <= given[key] <= high:
+            raise FacegraphError(f"--{key.replace('_', '-')}: expected {low}..{high}, found {given[key]}")
+    if "background" in given and not all(0 <= v <= 1 for v in given["background"]):
+        raise FacegraphError(f"--background: expected three values in [0, 1], found {given['background']}")
+    for key in ("shift", "background"):
+        if key in given:
+            given[key] = tuple(given[key])
+    return View(**given)

@@ -13,3 +13,10 @@ def facegraph_node_types():
     from facegraph.plugins.sources.video import VideoSource
     from facegraph.plugins.sources.zmq import ZmqSource
     return [CameraSource, ImageSource, SineSource, VideoSource, ZmqSource]
+
+
+@hookimpl
+def facegraph_cli_commands():
+    """This family's `facegraph` subcommands (imported when the parser is built)."""
+    from facegraph.plugins.sources.devices_command import COMMAND as devices
+    return [devices]

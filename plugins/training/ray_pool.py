@@ -65,7 +65,7 @@ class RenderActor:
     def __init__(self, rig_zip: bytes, rig_file: str, size: int, info: Stage1Info, model: tuple | None,
                  store_model: bytes | None, files: dict, neutral: str,
                  mirror: bool = False, people=None):
-        from facegraph.engine.batch_ray import install_shipped_model
+        from facegraph.engine.batch.ray import install_shipped_model
 
         self.folder = Path(tempfile.mkdtemp(prefix="facegraph-ray-rig-"))
         with zipfile.ZipFile(io.BytesIO(rig_zip)) as archive:
@@ -105,7 +105,7 @@ def ray_features(rig, weights: np.ndarray, info: Stage1Info, size: int, workers:
                  views: list | None, neutral: str, address: str | None,
                  report: Callable[[int], None], mirror: bool = False, people=None) -> tuple[np.ndarray, np.ndarray]:
     """(features, found) for every weight row, rendered by `workers` Ray actors."""
-    from facegraph.engine.ray_support import connect
+    from facegraph.engine.batch.ray_support import connect
 
     rig_folder = Path(rig.path).resolve().parent
     rig_zip = zip_folder(rig_folder)

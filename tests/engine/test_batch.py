@@ -179,7 +179,7 @@ def test_input_names_that_would_hit_the_report_or_hide_as_links_are_said(clips, 
     linked.mkdir()
     shutil.copy(clips[0], linked / "a.avi")
     os.symlink(linked / "a.avi", linked / "b.avi")
-    from facegraph.engine.batch_plan import find_inputs
+    from facegraph.engine.batch.plan import find_inputs
 
     with caplog.at_level(logging.WARNING, "facegraph"):
         assert len(find_inputs([str(linked / "*.avi")])) == 1

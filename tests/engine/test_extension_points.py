@@ -13,7 +13,7 @@ from tests.conftest import REPO, run_facegraph
 from tests.support import make_plugin_dist
 
 COMMAND_PLUGIN = """\
-from facegraph.engine.commands import Command
+from facegraph.engine.cli.commands import Command
 from facegraph.engine.hookspecs import hookimpl
 
 def add_parser(sub):
@@ -87,7 +87,7 @@ def test_a_plugin_adds_a_cli_command_and_a_clash_names_both_plugins(tmp_path):
     done = run_facegraph("nodes", env={"PYTHONPATH": str(clash)})
     assert done.returncode == 1
     assert done.stderr.strip() == ("facegraph: command 'rig' is defined twice: by plugin "
-                                   "'facegraph.plugins.rigs.cli' and by plugin 'clash (clash_pkg)'")
+                                   "'facegraph.plugins.training' and by plugin 'clash (clash_pkg)'")
 
 
 def test_port_types_and_model_entries_come_from_hooks(site):
@@ -120,7 +120,7 @@ def test_facegraph_trace_hooks_prints_each_hook_call(tmp_path):
     assert done.returncode == 0
     lines = done.stderr.splitlines()
     assert "facegraph: hook facegraph_node_types of plugin 'facegraph.plugins.sources' -> [<class " in done.stderr
-    assert any(line.startswith("facegraph: hook facegraph_cli_commands of plugin 'facegraph.plugins.rigs.cli' -> "
+    assert any(line.startswith("facegraph: hook facegraph_cli_commands of plugin 'facegraph.plugins.training' -> "
                                "[Command(") for line in lines)
     assert "facegraph_node_types" not in run_facegraph("nodes").stderr
 

@@ -8,7 +8,7 @@ import os
 
 import pytest
 
-from facegraph.engine import keys
+from facegraph.plugins.net import keys
 from facegraph.plugins.net.vtubestudio_api import TokenStore
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="POSIX permission bits")

@@ -11,7 +11,7 @@ import zmq.auth
 from zmq.utils import z85
 
 from facegraph.engine import build_graph
-from facegraph.engine import keys
+from facegraph.plugins.net import keys
 from facegraph.engine.errors import GraphError
 from facegraph.engine.values import Weights
 from facegraph.plugins.wire import encode_end, encode_packet

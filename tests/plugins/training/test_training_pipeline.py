@@ -39,7 +39,7 @@ def rig():
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """One small builtin-route training run through the CLI (2 worker processes), shared by several tests."""
-    from facegraph.engine.cli import main
+    from facegraph.engine.cli.main import main
 
     folder = tmp_path_factory.mktemp("train")
     out = folder / "m.onnx"

@@ -1,4 +1,4 @@
-"""Arguments and actions of `facegraph rig train` and `facegraph rig eval` (registered by plugins/rigs/cli.py).
+"""Arguments and actions of `facegraph rig train` and `facegraph rig eval` (registered by plugins/training/rig_command.py).
 
 Only argparse is imported at module level, so `facegraph --help` stays fast.
 """
@@ -8,6 +8,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
+from facegraph.plugins.rigs.view import view_arguments, view_from_args
 
 
 def _data_arguments(parser: argparse.ArgumentParser, samples: int, seed: int, default: str) -> None:
@@ -47,45 +49,6 @@ def _data_arguments(parser: argparse.ArgumentParser, samples: int, seed: int, de
                         help="sparse (default): 1..--max-active shapes at U(0.15, 1) per sample, rule breakers "
                              "redrawn; dense: the paper's protocol, every shape U(0, 1), rules applied by repair")
     parser.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-
-
-def view_arguments(parser: argparse.ArgumentParser) -> None:
-    """Camera conditions of a render (plugins/rigs/view.py): head turn, framing, light, background."""
-    group = parser.add_argument_group("camera conditions (default: the rig's frontal render)")
-    for name, unit in (("yaw", "degrees, + turns the face toward the image's right"),
-                       ("pitch", "degrees, + tilts the face down"), ("roll", "degrees, + counter-clockwise"),
-                       ("zoom", "face size relative to the rig's framing"),
-                       ("light-azimuth", "degrees, + lights from the image's right"),
-                       ("light-elevation", "degrees, + lights from above"),
-                       ("light-intensity", "direct light scale (1 = the rig's)"),
-                       ("ambient", "ambient light in [0, 1]")):
-        group.add_argument(f"--{name}", type=float, default=None, help=unit)
-    group.add_argument("--shift", type=float, nargs=2, default=None, metavar=("X", "Y"),
-                       help="move the face by a fraction of the image (x right, y down)")
-    group.add_argument("--background", type=float, nargs=3, default=None, metavar=("R", "G", "B"),
-                       help="background colour, each in [0, 1]")
-
-
-def view_from_args(args: argparse.Namespace):
-    """The View the arguments ask for, or None when none was given (frontal)."""
-    from facegraph.engine.errors import FacegraphError
-    from facegraph.plugins.rigs.view import View
-
-    given = {k: getattr(args, k) for k in ("yaw", "pitch", "roll", "zoom", "light_azimuth", "light_elevation",
-                                          "light_intensity", "ambient", "shift", "background")
-             if getattr(args, k, None) is not None}
-    if not given:
-        return None
-    for key, low, high in (("yaw", -90, 90), ("pitch", -90, 90), ("roll", -180, 180), ("zoom", 0.1, 10),
-                           ("light_intensity", 0, 10), ("ambient", 0, 1)):
-        if key in given and not low <= given[key] <= high:
-            raise FacegraphError(f"--{key.replace('_', '-')}: expected {low}..{high}, found {given[key]}")
-    if "background" in given and not all(0 <= v <= 1 for v in given["background"]):
-        raise FacegraphError(f"--background: expected three values in [0, 1], found {given['background']}")
-    for key in ("shift", "background"):
-        if key in given:
-            given[key] = tuple(given[key])
-    return View(**given)
 
 
 def regressor_config(pairs: list[str]) -> dict:
@@ -171,7 +134,7 @@ def _check(args: argparse.Namespace) -> None:
     if args.engine == "ray":
         if args.renderer != "builtin":
             raise FacegraphError(f"--engine ray: runs --renderer builtin only, not {args.renderer}")
-        from facegraph.engine.ray_support import precheck
+        from facegraph.engine.batch.ray_support import precheck
         precheck(args.address)   # a missing extra, an address where nothing answers: one line before any work
 
 

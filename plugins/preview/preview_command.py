@@ -1,6 +1,6 @@
 """`facegraph preview GRAPH`: run a graph with a live browser preview added (sink.preview).
 
-The command comes from this plugin's `facegraph_cli_commands` hook (engine/commands.py).
+The command comes from this plugin's `facegraph_cli_commands` hook (engine/cli/commands.py).
 """
 
 from __future__ import annotations
@@ -8,10 +8,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from facegraph.engine.commands import Command
+from facegraph.engine.cli.commands import Command
 from facegraph.engine.errors import FacegraphError, GraphError
 from facegraph.engine.graph import build_graph
-from facegraph.engine.hookspecs import hookimpl
 from facegraph.engine.spec import apply_overrides, load_spec
 
 
@@ -76,6 +75,4 @@ def run(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
-@hookimpl
-def facegraph_cli_commands():
-    return [Command(add_parser, run)]
+COMMAND = Command(add_parser, run)

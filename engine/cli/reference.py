@@ -1,6 +1,6 @@
 """The node reference page (docs/nodes-reference.md), generated from the registry.
 
-    .venv/bin/python -m facegraph.engine.reference > docs/nodes-reference.md
+    .venv/bin/python -m facegraph.engine.cli.reference > docs/nodes-reference.md
 
 Every registered node type with its one-line doc, plugin, ports and config fields, as
 `facegraph describe` shows them; tests/test_docs.py fails when the committed page differs
@@ -45,7 +45,7 @@ def node_reference(registry: Registry | None = None) -> str:
     """The whole page: every node type of the built-in plugins, sorted by type name."""
     registry = registry or load_registry(entry_points=False)
     lines = ["# Node reference", "",
-             "Generated from the registry by `python -m facegraph.engine.reference`; "
+             "Generated from the registry by `python -m facegraph.engine.cli.reference`; "
              "`facegraph describe TYPE` shows the same for any installed type, plugins' included.", ""]
     for type_name in sorted(registry.types):
         lines += node_section(registry, type_name)

@@ -16,11 +16,11 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from facegraph.engine import models
-from facegraph.engine.batch_job import run_job
-from facegraph.engine.batch_plan import Job, Plan
+from facegraph.engine.batch.job import run_job
+from facegraph.engine.batch.plan import Job, Plan
 from facegraph.engine.errors import FacegraphError
 from facegraph.engine.files import read_limited
-from facegraph.engine.ray_support import connect
+from facegraph.engine.batch.ray_support import connect
 
 MAX_INPUT = 8 * 1024 ** 3     # one input travels whole through the object store
 MAX_SHIPPED = 1024 ** 3       # the graph's other files together

@@ -1,15 +1,17 @@
 """`facegraph` subcommands come from plugins: a `facegraph_cli_commands` hook returns `Command`s.
 
 A command module defines `add_parser(subparsers)` (it calls `subparsers.add_parser(name, ...)`
-and adds its arguments) and `run(args) -> exit code`, and ends with::
+and adds its arguments) and `run(args) -> exit code`, and ends with
+`COMMAND = Command(add_parser, run)`; its family's `__init__.py` returns it::
 
     @hookimpl
     def facegraph_cli_commands():
-        return [Command(add_parser, run)]
+        from mypkg.hello_command import COMMAND
+        return [COMMAND]
 
-Built-in commands are listed in `BUILTIN_COMMANDS` (engine/cli.py) and registered through the
-same path as a third-party plugin's. Heavy imports belong inside `run`: every command's module
-is imported to build the parser.
+Built-in families (`BUILTIN_PLUGINS`, engine/registry.py) are registered through the same path
+as a third-party plugin. Heavy imports belong inside `run`: every command's module is imported
+to build the parser.
 """
 
 from __future__ import annotations

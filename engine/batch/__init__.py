@@ -1,6 +1,6 @@
 """`facegraph batch`: a graph once per input file, on the local process pool or on Ray, resumable.
 
-    plan = make_plan(graph, ["takes/*.mp4"], "results/")      # engine/batch_plan.py: every check first
+    plan = make_plan(graph, ["takes/*.mp4"], "results/")      # engine/batch/plan.py: every check first
     report = run_batch(plan, engine="local", workers=2)        # rows per input; outputs under results/
 
 Outputs appear under their final names only when the input's graph finished: they are written
@@ -21,7 +21,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from facegraph.engine.batch_plan import REPORT_NAME, WORK_DIR, Job, Plan
+from facegraph.engine.batch.plan import REPORT_NAME, WORK_DIR, Job, Plan
 from facegraph.engine.progress import Progress
 
 ENGINES = ("local", "ray")
@@ -69,10 +69,10 @@ def _run_jobs(plan: Plan, engine: str, workers: int | None, address: str | None,
     frames = 0
     if plan.jobs:
         if engine == "ray":
-            from facegraph.engine.batch_ray import ray_results
+            from facegraph.engine.batch.ray import ray_results
             results = ray_results(plan, plan.jobs, workers, address)
         else:
-            from facegraph.engine.batch_local import local_results
+            from facegraph.engine.batch.local import local_results
             results = local_results(plan, plan.jobs, workers or os.cpu_count() or 1)
         for done, (job, row, produced) in enumerate(results, 1):
             row = _finish(plan, job, row, produced)

@@ -3,7 +3,7 @@
     ray = connect(address)     # None: a local cluster on this machine; "auto": the running one; HOST:PORT
     ray.shutdown()             # when done (a local cluster stops with it)
 
-Used by `facegraph batch --engine ray` (engine/batch_ray.py) and `rig train --engine ray`
+Used by `facegraph batch --engine ray` (engine/batch/ray.py) and `rig train --engine ray`
 (plugins/training/ray_pool.py). Every failure here is one FacegraphError line before any work:
 Ray not installed (names the extra), an address where nothing answers, a cluster that refuses us.
 """

@@ -15,8 +15,8 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from facegraph.engine.batch_job import run_job
-from facegraph.engine.batch_plan import WORK_DIR, Job, Plan
+from facegraph.engine.batch.job import run_job
+from facegraph.engine.batch.plan import WORK_DIR, Job, Plan
 
 
 def _watch_parent() -> None:

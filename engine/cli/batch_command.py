@@ -1,4 +1,4 @@
-"""`facegraph batch GRAPH --inputs GLOB --out DIR`: the graph once per input, locally or on Ray (engine/batch.py)."""
+"""`facegraph batch GRAPH --inputs GLOB --out DIR`: the graph once per input, locally or on Ray (engine/batch/__init__.py)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,7 @@ import signal
 import sys
 import threading
 
-from facegraph.engine.commands import Command
-from facegraph.engine.hookspecs import hookimpl
+from facegraph.engine.cli.commands import Command
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -36,7 +35,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Exit 0 when every input is done or skipped, 1 when any failed (each named on stderr and in the report)."""
     from facegraph.engine.batch import run_batch
-    from facegraph.engine.batch_plan import make_plan
+    from facegraph.engine.batch.plan import make_plan
     from facegraph.engine.errors import FacegraphError
 
     if args.workers is not None and args.workers < 1:
@@ -44,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     if args.address and args.engine != "ray":
         raise FacegraphError("--address: only with --engine ray")
     if args.engine == "ray":
-        from facegraph.engine.ray_support import precheck
+        from facegraph.engine.batch.ray_support import precheck
         precheck(args.address)   # a missing extra, an address where nothing answers: one line before any work
     if args.report:   # checked now: the report is written after the last input
         folder = os.path.dirname(os.path.abspath(args.report))
@@ -81,6 +80,4 @@ def _stop_on_sigterm():
     return signal.signal(signal.SIGTERM, handler)
 
 
-@hookimpl
-def facegraph_cli_commands():
-    return [Command(add_parser, run)]
+COMMAND = Command(add_parser, run)

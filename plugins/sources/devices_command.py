@@ -9,8 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from facegraph.engine.commands import Command
-from facegraph.engine.hookspecs import hookimpl
+from facegraph.engine.cli.commands import Command
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -42,6 +41,4 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-@hookimpl
-def facegraph_cli_commands():
-    return [Command(add_parser, run)]
+COMMAND = Command(add_parser, run)

@@ -9,25 +9,12 @@ import os
 import sys
 from importlib import metadata
 
-from facegraph.engine.commands import add_commands
+from facegraph.engine.cli.commands import add_commands
 from facegraph.engine.errors import FacegraphError, GraphError, GraphErrors
 from facegraph.engine.graph import load_graph
-from facegraph.engine.registry import load_registry, plugin_manager
+from facegraph.engine.registry import BUILTIN_PLUGINS, load_registry, plugin_manager
 
 log = logging.getLogger("facegraph")
-
-# Modules whose facegraph_cli_commands hook adds a subcommand (engine/commands.py); registered like
-# third-party plugins, whose commands come through the same hook. A new command: a module with
-# add_parser(sub), run(args) and that hook, listed here (or in a plugin package's entry points).
-BUILTIN_COMMANDS: tuple[str, ...] = (
-    "facegraph.engine.cli_batch",
-    "facegraph.engine.cli_keys",
-    "facegraph.engine.cli_models",
-    "facegraph.plugins.mappers.calibrate_command",
-    "facegraph.plugins.preview.cli",
-    "facegraph.plugins.rigs.cli",
-    "facegraph.plugins.sources.cli",
-)
 
 
 def _version() -> str:
@@ -64,7 +51,7 @@ def _parser() -> argparse.ArgumentParser:
     for name, run_command in (("run", _cmd_run), ("validate", _cmd_validate), ("nodes", _cmd_nodes),
                               ("describe", _cmd_describe)):
         sub.choices[name].set_defaults(run_command=run_command)
-    add_commands(sub, plugin_manager(BUILTIN_COMMANDS)[0])
+    add_commands(sub, plugin_manager(BUILTIN_PLUGINS)[0])
     return parser
 
 

@@ -1,8 +1,8 @@
-"""`facegraph rig ACTION`: work with rig files (render, and train/eval mappers: plugins/training/cli.py).
+"""`facegraph rig ACTION`: work with rig files (render, and train/eval mappers: plugins/training/train_actions.py).
 
 Each action is one entry of ACTIONS: (help, add_arguments(parser), run(args) -> exit code).
 Rig code is imported inside the actions, so `facegraph --help` stays fast. The command comes
-from this plugin's `facegraph_cli_commands` hook (engine/commands.py).
+from this plugin's `facegraph_cli_commands` hook (engine/cli/commands.py).
 """
 
 from __future__ import annotations
@@ -12,19 +12,17 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
-from facegraph.engine.commands import Command
+from facegraph.engine.cli.commands import Command
 from facegraph.engine.errors import FacegraphError
-from facegraph.engine.hookspecs import hookimpl
-from facegraph.plugins.training import cli as training_cli
-
-
+from facegraph.plugins.rigs.view import view_arguments, view_from_args
+from facegraph.plugins.training import train_actions
 def _render_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("rig", metavar="RIG", help="rig YAML file")
     parser.add_argument("--weights", metavar="W.json", help="JSON {shape_name: weight}; missing shapes are 0 "
                                                             "(default: all 0, the neutral)")
     parser.add_argument("-o", "--output", required=True, metavar="OUT.png", help="image file to write")
     parser.add_argument("--size", type=int, default=256, help="image width and height in pixels (default 256)")
-    training_cli.view_arguments(parser)
+    view_arguments(parser)
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -59,7 +57,7 @@ def _render(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.suffix.lower() not in (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"):
         raise FacegraphError(f"-o: expected an image file name (.png, .jpg, ...), found {args.output}")
-    view = training_cli.view_from_args(args)
+    view = view_from_args(args)
     renderer = Renderer.for_rig(rig, args.size)
     image = renderer.render(weights, view) if view is not None else renderer.render(weights)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -71,10 +69,10 @@ def _render(args: argparse.Namespace) -> int:
 
 ACTIONS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {
     "render": ("render a rig at given blendshape weights to an image", _render_arguments, _render),
-    "train": ("train a rig mapper (stage 2) on renders of the rig read by stage 1", training_cli.train_arguments,
-              training_cli.train),
+    "train": ("train a rig mapper (stage 2) on renders of the rig read by stage 1", train_actions.train_arguments,
+              train_actions.train),
     "eval": ("held-out MAE of a mapper on fresh renders through the full image pipeline",
-             training_cli.eval_arguments, training_cli.evaluate),
+             train_actions.eval_arguments, train_actions.evaluate),
 }
 
 
@@ -91,6 +89,4 @@ def run(args: argparse.Namespace) -> int:
     return ACTIONS[args.rig_command][2](args)
 
 
-@hookimpl
-def facegraph_cli_commands():
-    return [Command(add_parser, run)]
+COMMAND = Command(add_parser, run)
