@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from facegraph.engine import build_graph
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 
 NAMES = ("a", "b", "c")
 

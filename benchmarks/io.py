@@ -41,7 +41,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # tests.fakes.maya_server
 
 from facegraph.engine import build_graph  # noqa: E402
-from facegraph.engine.values import Weights  # noqa: E402
+from facegraph.values.weights import Weights  # noqa: E402
 from facegraph.plugins.net.maya_port import CommandPort, pack_commands, weight_calls  # noqa: E402
 from facegraph.plugins.sinks.osc import OscSink  # noqa: E402
 from facegraph.plugins.wire import decode_message, encode_packet  # noqa: E402
@@ -103,7 +103,7 @@ def bench_osc(frames: int) -> dict:
 
 # --- Live Link Face / iFacialMocap -----------------------------------------------------------------
 def weights52_posed() -> Weights:
-    from facegraph.engine.face_values import Gaze
+    from facegraph.values.face import Gaze
     from tests.plugins.filter_support import pose
 
     w = weights52()

@@ -39,6 +39,7 @@ sys.path.insert(0, str(HERE))
 from _reference import MP_WORKER, reference_python, run_worker, write_raw_frames  # noqa: E402
 
 from facegraph.engine import build_graph, models  # noqa: E402
+from facegraph.plugins.face.bundle import MODEL_NAME  # noqa: E402
 from facegraph.engine.spec import load_spec  # noqa: E402
 from facegraph.engine.inference import openvino_available  # noqa: E402
 from facegraph.engine.runtime import Runtime  # noqa: E402
@@ -302,7 +303,7 @@ def main() -> None:
 
     import frames as inputs
 
-    task = str(models.ensure(models.DEFAULT_MODEL))
+    task = str(models.ensure(MODEL_NAME))
     mp_python = None if args.no_reference or args.soak else reference_python()
     sequence = list(inputs.sequence("mixed", args.frames, (640, 480)))
     out: dict = {"benchmark": "latency", "frames": args.frames, "fps": args.fps, "warmup_frames": args.warmup,

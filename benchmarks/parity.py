@@ -29,6 +29,7 @@ import frames as inputs  # noqa: E402
 from _reference import MP_WORKER, reference_python, run_worker  # noqa: E402
 
 from facegraph.engine import models  # noqa: E402
+from facegraph.plugins.face.bundle import MODEL_NAME  # noqa: E402
 from facegraph.plugins.face import bundle  # noqa: E402
 from facegraph.plugins.face.pipeline import FaceLandmarker  # noqa: E402
 
@@ -82,7 +83,7 @@ def main() -> None:
     parser.add_argument("--backend", default="auto", choices=bundle.BACKENDS,
                         help="our inference runtime (auto: OpenVINO for the landmark model when installed)")
     args = parser.parse_args()
-    task = str(models.ensure(models.DEFAULT_MODEL))
+    task = str(models.ensure(MODEL_NAME))
     stills = inputs.stills()
     clips = {f"video_{k}": inputs.sequence(k, args.frames) for k in ("pan", "turn", "zoom", "mixed")}
     with tempfile.TemporaryDirectory(prefix="facegraph-parity-") as tmp:
@@ -101,7 +102,7 @@ def main() -> None:
     total = summary({**rows_image, **rows_video})
     print(json.dumps({
         "benchmark": "parity", "reference": f"mediapipe {info['mediapipe']} FaceLandmarker",
-        "model": f"{models.DEFAULT_MODEL} ({task})",
+        "model": f"{MODEL_NAME} ({task})",
         "backends": {name: bundle.backend_for(name, args.backend) for name in (bundle.DETECTOR, bundle.LANDMARKS, bundle.BLENDSHAPES)},
         "targets": {"landmark_err_pct_iod": 1.0, "blendshape_mae": 0.01},
         "image_mode": {"summary": summary(rows_image), "inputs": rows_image},

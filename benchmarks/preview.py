@@ -34,9 +34,10 @@ import numpy as np  # noqa: E402
 
 from facegraph.engine import Field, Output, Schema, Source  # noqa: E402
 from facegraph.engine.graph import build_graph  # noqa: E402
-from facegraph.engine.ports import FRAME, WEIGHTS  # noqa: E402
+from facegraph.engine.ports import FRAME  # noqa: E402
+from facegraph.values.ports import WEIGHTS
 from facegraph.engine.runtime import Runtime  # noqa: E402
-from facegraph.engine.values import Weights  # noqa: E402
+from facegraph.values.weights import Weights  # noqa: E402
 from tests.plugins.preview_support import wait_for  # noqa: E402
 from tests.plugins.test_preview_server import raw_websocket  # noqa: E402
 

@@ -48,7 +48,7 @@ import numpy as np
 
 from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.rigs.view import View
-from facegraph.plugins.face.blendshapes import NAMES as SCORE_NAMES
+from facegraph.values.arkit import NAMES as SCORE_NAMES
 from facegraph.plugins.rigs.people import PERFORMER_STREAM
 from facegraph.plugins.training.dataset import PeopleSpec
 from facegraph.plugins.training.trainer import (DataOptions, DataSet, TrainOptions, error_report, fit, make_dataset,

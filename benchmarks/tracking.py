@@ -121,8 +121,9 @@ def main() -> None:
 
     import frames as inputs
     from facegraph.engine import models
+    from facegraph.plugins.face.bundle import MODEL_NAME
 
-    task = str(models.ensure(models.DEFAULT_MODEL))
+    task = str(models.ensure(MODEL_NAME))
     mp_python = reference_python()
     sequence = list(inputs.sequence("mixed", args.frames, (640, 480)))
     out: dict = {"benchmark": "tracking", "mirror": args.mirror, "frames": len(sequence), "size": [640, 480], "warmup_frames": WARMUP,

@@ -47,7 +47,8 @@ class Field:
     `check` is an extra validator returning an error message or None. `file` is "read" or
     "write" for a field that names a file the node reads or writes: `facegraph batch` points a
     source's read field at each input and the write fields at per-input outputs, and ships the
-    other read files to Ray workers (engine/batch/plan.py).
+    other read files to Ray workers (engine/batch/plan.py). `store_model` names the model-store
+    entry an empty value of a model field stands for; `facegraph batch` ships it to Ray workers.
     """
 
     kind: type | tuple[type, ...]
@@ -59,6 +60,7 @@ class Field:
     items: type | tuple[type, ...] | None = None
     check: Callable[[Any], str | None] | None = None
     file: str | None = None
+    store_model: str = ""
 
     @property
     def required(self) -> bool:

@@ -13,7 +13,7 @@ def facegraph_node_types():
 
 @hookspec
 def facegraph_regressors():
-    """Return a list of stage-1 Regressor subclasses (engine/regressor.py); each becomes a node and a `rig train --regressor`."""
+    """Return a list of stage-1 Regressor subclasses (plugins/face/regressor.py); each becomes a node and a `rig train --regressor`."""
 
 
 @hookspec

@@ -20,7 +20,7 @@ class PortType:
     block_capacity: int | None = field(default=None, compare=False)
 
     def of(self, detail: str) -> "PortType":
-        """A refined type, e.g. EXPRESSION.of("mediapipe.blendshapes52"): the coefficient set.
+        """A refined type, e.g. Expression.of("mediapipe.blendshapes52"): the coefficient set.
 
         A refined input accepts only the same refinement (or an unrefined output);
         an unrefined input accepts every refinement.
@@ -75,12 +75,6 @@ ANY = PortType("Any", "any value")
 # Offline frame queues stay short: 256 queued 640x480 frames would hold 236 MB per edge,
 # and a decoder is never so far ahead that a deep frame queue would help throughput.
 FRAME = PortType("Frame", "HxWx3 uint8 image in BGR order (OpenCV's), or HxW / HxWx4", block_capacity=16)
-WEIGHTS = PortType("Weights", "ordered names + float32 values, in [0, 1] unless stated")
-FACES = PortType("Faces", "detected faces per frame: box, 6 keypoints, score, track_id")
-LANDMARKS = PortType("Landmarks", "per face N x (x, y, z) points in image pixels, presence, track_id")
-# the face mesh's landmark set: Landmarks[mediapipe.478] (landmarks.facemesh, the regressors' input)
-LANDMARK_SET = "mediapipe.478"
-EXPRESSION = PortType("Expression", "per face ordered coefficient names + values, head pose, track_id")
 
 _REGISTRY: dict[str, PortType] = {}
 
@@ -104,5 +98,5 @@ def port_type_names() -> list[str]:
     return sorted(_REGISTRY)
 
 
-for _t in (ANY, FRAME, WEIGHTS, FACES, LANDMARKS, EXPRESSION):
+for _t in (ANY, FRAME):
     register_port_type(_t)

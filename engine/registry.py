@@ -12,15 +12,15 @@ import pluggy
 
 from facegraph.engine import hookspecs
 from facegraph.engine.errors import FacegraphError, did_you_mean
+from facegraph.engine.model_spec import ModelSpec
 from facegraph.engine.node import Node
 from facegraph.engine.ports import PortType, port_type_named, register_port_type
-from facegraph.engine.regressor import Regressor, regressor_node
 
-# The one list of built-ins: the engine's commands, then the plugin families. Each is a package
+# The one list of built-ins: the engine's commands, the shared value types, then the plugin families. Each is a package
 # whose __init__.py implements that family's hooks (node types, regressors, port types, models,
 # commands), registered exactly like third-party plugins.
-BUILTIN_PLUGINS: tuple[str, ...] = ("facegraph.engine.cli",) + tuple(f"facegraph.plugins.{family}" for family in (
-    "sources", "util", "sinks", "face", "filters", "animate", "mappers", "preview", "net", "training",
+BUILTIN_PLUGINS: tuple[str, ...] = ("facegraph.engine.cli", "facegraph.values") + tuple(f"facegraph.plugins.{family}" for family in (
+    "sources", "util", "sinks", "face", "filters", "mappers", "preview", "net", "training",
 ))
 
 ENTRY_POINT_GROUP = "facegraph"
@@ -65,15 +65,17 @@ class Registry:
 
     def add_regressor(self, regressor_cls: type, plugin: str) -> None:
         """A stage-1 regressor: its node `regressor.<name>` and its `rig train --regressor` entry."""
-        if not (isinstance(regressor_cls, type) and issubclass(regressor_cls, Regressor)):
+        # The engine knows regressors only by this contract (the base is plugins/face/regressor.py):
+        # a class with a `name` and a `node_type()` that makes its graph node.
+        if not (isinstance(regressor_cls, type) and callable(getattr(regressor_cls, "node_type", None))):
             raise PluginError(f"plugin '{plugin}': facegraph_regressors returned {regressor_cls!r}, "
-                              "expected Regressor subclasses")
+                              "expected Regressor subclasses (facegraph.plugins.face.regressor)")
         name = getattr(regressor_cls, "name", "")
         if not name or not name.replace("_", "").isalnum():
             raise PluginError(f"plugin '{plugin}': {regressor_cls.__name__} has name {name!r}, "
                               "expected a word such as 'blendshapes'")
         try:
-            node_cls = regressor_node(regressor_cls)
+            node_cls = regressor_cls.node_type()
         except TypeError as exc:
             raise PluginError(f"plugin '{plugin}': {exc}") from None
         self.add(node_cls, plugin)
@@ -90,11 +92,9 @@ class Registry:
 
     def add_model(self, entry, plugin: str) -> None:
         """A plugin's model-store entry (a ModelSpec): `facegraph models install NAME` fetches and verifies it."""
-        from facegraph.engine.models import CATALOGUE, ModelSpec
-
         if not isinstance(entry, ModelSpec):
             raise PluginError(f"plugin '{plugin}': facegraph_models returned {entry!r}, expected ModelSpec")
-        if entry.name in CATALOGUE or entry.name in self.models:
+        if entry.name in self.models:
             raise PluginError(f"plugin '{plugin}': model '{entry.name}' is already in the model store's catalogue")
         self.models[entry.name] = entry
 

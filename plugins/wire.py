@@ -33,9 +33,8 @@ import cv2
 import msgpack
 import numpy as np
 
-from facegraph.engine.face_values import (Expression, Face, FaceExpression, FaceLandmarks, Faces, Gaze, Landmarks,
-                                          Pose)
-from facegraph.engine.values import Weights
+from facegraph.values.face import (Expression, Face, FaceExpression, FaceLandmarks, Faces, Gaze, Landmarks, Pose)
+from facegraph.values.weights import Weights
 from facegraph.plugins.image_size import MAX_PIXELS, check_declared_size
 
 VERSION = 1

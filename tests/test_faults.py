@@ -22,7 +22,7 @@ import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.testing import TESTING_TYPES
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 
 NAMES = [f"s{i:02d}" for i in range(20)]
 FACEGRAPH = Path(sys.executable).with_name("facegraph")

@@ -24,7 +24,7 @@ def test_builtin_plugin_modules_exist():
     for name in BUILTIN_PLUGINS:
         module = importlib.import_module(name)
         assert any(hasattr(module, hook) for hook in ("facegraph_node_types", "facegraph_regressors",
-                                                       "facegraph_cli_commands")), name
+                                                       "facegraph_cli_commands", "facegraph_port_types")), name
 
 
 def test_the_preview_static_files_are_package_data():

@@ -51,11 +51,22 @@ class Plan:
     jobs: list[Job]
     skipped: list[Job]
     reads: dict[str, str] = field(default_factory=dict)   # other "node.field" -> file the graph reads (shipped to Ray)
+    store_models: tuple[str, ...] = ()   # model-store entries the nodes use (an empty `store_model` field)
 
     def job_overrides(self, job: Job, input_path: str, out_dir: str | Path) -> list[str]:
         """--set items that run the graph on `input_path` and write its outputs into `out_dir`."""
         items = list(self.overrides) + [f"{self.source}={input_path}"]
         return items + [f"{target}={Path(out_dir) / name}" for target, name in job.outputs.items()]
+
+
+def store_models(graph: Graph) -> tuple[str, ...]:
+    """The model-store entries the graph's nodes load: each field declaring `store_model` left empty."""
+    names = {}
+    for node_id in graph.order:
+        for name, spec in type(graph.nodes[node_id]).config_schema.fields.items():
+            if spec.store_model and not getattr(graph.nodes[node_id].config, name):
+                names[spec.store_model] = None
+    return tuple(names)
 
 
 def file_fields(graph: Graph, kind: str) -> list[tuple[str, str]]:
@@ -160,4 +171,5 @@ def make_plan(graph_file: str, patterns: list[str], out: str | Path, overrides: 
     reads = {f"{n}.{f}": str(getattr(graph.nodes[n].config, f)) for n, f in file_fields(graph, "read")
              if (n, f) != (source_node, source_field) and getattr(graph.nodes[n].config, f)}
     text = Path(graph_file).read_text(encoding="utf-8")   # load_graph read it already: readable, UTF-8, bounded
-    return Plan(str(graph_file), text, overrides, f"{source_node}.{source_field}", out, jobs, skipped, reads)
+    return Plan(str(graph_file), text, overrides, f"{source_node}.{source_field}", out, jobs, skipped, reads,
+                store_models(graph))

@@ -1,8 +1,8 @@
 """The Ray engine of `facegraph batch`: one Ray task per input, nothing shared but Ray's object store.
 
 The driver reads each input and sends its bytes with the task; the graph's text, the other
-files it reads (`file="read"` fields: a mapper, a .task bundle) and the model store's face
-model go once into the object store. A task writes them into its own temporary folder on
+files it reads (`file="read"` fields: a mapper, a .task bundle) and the model-store entries its
+nodes use (fields declaring `store_model`, left empty) go once into the object store. A task writes them into its own temporary folder on
 whatever node runs it, runs the graph there and returns the output files' bytes; the driver
 writes them under --out. So no node needs the driver's file system, only the same facegraph
 install. A task whose worker process dies is retried by Ray (`max_retries`); only the driver
@@ -45,27 +45,26 @@ def _shipped_files(plan: Plan) -> dict[str, tuple[str, bytes]]:
     return files
 
 
-def _default_model() -> bytes | None:
-    """The store's face model, when installed here (a worker without it installs these bytes)."""
-    if models.status(models.DEFAULT_MODEL) != "ok":
-        return None
-    return models.model_path(models.DEFAULT_MODEL).read_bytes()
+def store_model_bytes(names) -> dict[str, bytes]:
+    """{name: bytes} of the model-store entries installed here (a worker without one installs these bytes)."""
+    return {name: models.model_path(name).read_bytes() for name in names if models.status(name) == "ok"}
 
 
-def install_shipped_model(data: bytes | None, folder: Path) -> None:
-    """Put the driver's face model into this node's model store unless it has a verified one."""
-    if data is None or models.status(models.DEFAULT_MODEL) == "ok":
-        return
-    path = folder / models.spec(models.DEFAULT_MODEL).filename
-    path.write_bytes(data)
-    models.install(models.DEFAULT_MODEL, from_path=path)   # sha256-checked, atomic
+def install_shipped_models(shipped: dict[str, bytes], folder: Path) -> None:
+    """Put the driver's store models into this node's model store unless it has verified ones."""
+    for name, data in shipped.items():
+        if models.status(name) == "ok":
+            continue
+        path = folder / models.spec(name).filename
+        path.write_bytes(data)
+        models.install(name, from_path=path)   # sha256-checked, atomic
 
 
 def _ray_task(shared: dict, job: Job, data: bytes) -> tuple[dict, dict[str, bytes]]:
     """On a worker: the input and the graph's files into a temporary folder, the graph, the outputs' bytes."""
     with tempfile.TemporaryDirectory(prefix="facegraph-batch-") as tmp:
         root = Path(tmp)
-        install_shipped_model(shared["model"], root)
+        install_shipped_models(shared["models"], root)
         source = root / "in" / Path(job.input).name
         source.parent.mkdir()
         source.write_bytes(data)
@@ -93,7 +92,7 @@ def ray_results(plan: Plan, jobs: list[Job], workers: int | None, address: str |
     ray = connect(address, num_cpus=workers)
     try:
         shared = ray.put({"graph_text": plan.graph_text, "graph_file": plan.graph_file, "overrides": plan.overrides,
-                          "source": plan.source, "files": files, "model": _default_model()})
+                          "source": plan.source, "files": files, "models": store_model_bytes(plan.store_models)})
         task = ray.remote(num_cpus=1, max_retries=RETRIES)(_ray_task)
         pending: dict = {}
         queue = iter(jobs)

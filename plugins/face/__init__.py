@@ -28,3 +28,10 @@ def facegraph_regressors():
     from facegraph.plugins.face.regressor_geometry import GeometryRegressor
     from facegraph.plugins.face.regressor_tddfa import TddfaRegressor
     return [AppearanceRegressor, BlendshapesRegressor, Deep3DRegressor, GeometryRegressor, TddfaRegressor]
+
+
+@hookimpl
+def facegraph_models():
+    """MediaPipe's FaceLandmarker bundle, the model an empty `model` setting of a face node means."""
+    from facegraph.plugins.face.bundle import MODEL
+    return [MODEL]

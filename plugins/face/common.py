@@ -4,14 +4,15 @@ from __future__ import annotations
 
 from facegraph.engine import Field
 
-from facegraph.plugins.face.bundle import BACKENDS
+from facegraph.plugins.face.bundle import BACKENDS, MODEL_NAME
 
-from facegraph.engine.ports import LANDMARK_SET  # noqa: F401  (the face nodes import it from here)
+from facegraph.values.ports import LANDMARK_SET  # noqa: F401  (the face nodes import it from here)
 
 
 def model_field() -> Field:
     return Field(str, "", "path of a face_landmarker.task bundle; empty = the model store's "
-                          "mediapipe-face-landmarker (installed on first use)", file="read")
+                          "mediapipe-face-landmarker (installed on first use)", file="read",
+                 store_model=MODEL_NAME)
 
 
 def threads_field(default: int = 1) -> Field:

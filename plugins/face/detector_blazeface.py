@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from facegraph.engine import Field, Input, Node, Output, Schema
-from facegraph.engine.face_values import Face, Faces
-from facegraph.engine.ports import FACES, FRAME
+from facegraph.values.face import Face, Faces
+from facegraph.engine.ports import FRAME
+from facegraph.values.ports import FACES
 
 from facegraph.plugins.face import bundle
 from facegraph.plugins.face.blazeface import BlazeFace

@@ -31,8 +31,9 @@ from __future__ import annotations
 import numpy as np
 
 from facegraph.engine import Field, Input, Node, NodeError, Output, Schema
-from facegraph.engine.face_values import FaceLandmarks, Landmarks
-from facegraph.engine.ports import FACES, FRAME, LANDMARKS
+from facegraph.values.face import FaceLandmarks, Landmarks
+from facegraph.engine.ports import FRAME
+from facegraph.values.ports import FACES, LANDMARKS
 
 from facegraph.plugins.face import bundle
 from facegraph.plugins.face.blazeface import BlazeFace, Detection

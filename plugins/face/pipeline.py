@@ -2,7 +2,7 @@
 
     tracker = FaceLandmarker(threads=1, tracking=True)     # model from the store
     faces = tracker.process(frame_bgr)                     # [FaceResult], one per face
-    # any stage 1 on top, the very object its graph node runs (engine/regressor.py):
+    # any stage 1 on top, the very object its graph node runs (plugins/face/regressor.py):
     geometry = GeometryRegressor(GeometryRegressor.config(neutral_image="me.png"), "video")
     faces = FaceLandmarker(regressor=geometry).process(frame_bgr)    # faces[0].expression
 
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from facegraph.engine.face_values import FaceExpression, FaceLandmarks
+from facegraph.values.face import FaceExpression, FaceLandmarks
 
 from facegraph.plugins.face import bundle
 from facegraph.plugins.face.blazeface import BlazeFace
@@ -26,7 +26,7 @@ from facegraph.plugins.face.crops import check_frame
 from facegraph.plugins.face.facemesh import FaceTracker, load_face_mesh
 from facegraph.plugins.face.geometry import parse_canonical_face
 from facegraph.plugins.face.pose import PoseSolver
-from facegraph.engine.regressor import FaceInput, Regressor
+from facegraph.plugins.face.regressor import FaceInput, Regressor
 
 
 @dataclass(frozen=True)

@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from facegraph.engine.regressor import VIDEO
+from facegraph.plugins.face.regressor import VIDEO
 
 from facegraph.engine import Field, Schema
 
 from facegraph.plugins.face.appearance import DIMENSIONS, LBP_DIMENSIONS, AlignedCrop, describe, describe_lbp
-from facegraph.plugins.face.blendshapes import NAMES as SCORE_NAMES
+from facegraph.values.arkit import NAMES as SCORE_NAMES
 from facegraph.plugins.face.neutral import generic_neutral
 from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES, GeometryRegressor
 

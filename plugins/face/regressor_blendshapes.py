@@ -5,14 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 from facegraph.engine import Field, Schema
-from facegraph.engine.face_values import FaceExpression, Pose
+from facegraph.values.face import FaceExpression, Pose
 
 from facegraph.plugins.face import bundle
-from facegraph.plugins.face.blendshapes import NAMES, SET_NAME, Blendshapes
+from facegraph.plugins.face.blendshapes import Blendshapes
+from facegraph.values.arkit import NAMES, SET_NAME
 from facegraph.plugins.face.common import backend_field, model_field, threads_field
 from facegraph.plugins.face.geometry import parse_canonical_face
 from facegraph.plugins.face.pose import PoseSolver, euler_degrees
-from facegraph.engine.regressor import VIDEO, FaceInput, Regressor
+from facegraph.plugins.face.regressor import VIDEO, FaceInput, Regressor
 
 
 def pose_from_matrix(matrix: np.ndarray) -> tuple[Pose, float]:

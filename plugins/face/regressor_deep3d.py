@@ -17,12 +17,12 @@ import cv2
 import numpy as np
 
 from facegraph.engine import Field, Schema
-from facegraph.engine.face_values import FaceExpression, Pose
+from facegraph.values.face import FaceExpression, Pose
 from facegraph.engine.inference import load_model
 
 from facegraph.plugins.face.common import check_onnx_model, threads_field
 from facegraph.plugins.face.crops import check_frame, to_rgb_tensor
-from facegraph.engine.regressor import VIDEO, FaceInput, Regressor
+from facegraph.plugins.face.regressor import VIDEO, FaceInput, Regressor
 
 SET_NAME = "deep3d.exp64"
 NAMES = tuple(f"exp_{i:02d}" for i in range(64))

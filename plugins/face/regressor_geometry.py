@@ -31,17 +31,16 @@ import os
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, NodeError, Schema
-from facegraph.engine.face_values import FaceExpression
-from facegraph.plugins.filters import calibration_store as store
-
+from facegraph.values.face import FaceExpression
+from facegraph.plugins.calibration import store as store
 from facegraph.plugins.face import bundle
 from facegraph.plugins.face.alignment import POINTS, CanonicalFrame, check_points
-from facegraph.plugins.face.blendshapes import NAMES as SCORE_NAMES
+from facegraph.values.arkit import NAMES as SCORE_NAMES
 from facegraph.plugins.face.blendshapes import Blendshapes
 from facegraph.plugins.face.regressor_blendshapes import HeadPose
 from facegraph.plugins.face.common import backend_field, model_field, threads_field
 from facegraph.plugins.face.neutral import NeutralEstimate, generic_neutral
-from facegraph.engine.regressor import VIDEO, FaceInput, Regressor
+from facegraph.plugins.face.regressor import VIDEO, FaceInput, Regressor
 
 log = logging.getLogger("facegraph")
 
@@ -141,7 +140,7 @@ class GeometryRegressor(Regressor):
             except ValueError as exc:
                 raise NodeError(f"config 'neutral_image': {exc}") from None
         if c.osc_port is not None:
-            from facegraph.plugins.filters.osc_trigger import OscTrigger
+            from facegraph.plugins.calibration.trigger import OscTrigger
 
             try:
                 self.trigger = OscTrigger(c.osc_host, c.osc_port, c.osc_address, node_id or "geometry")

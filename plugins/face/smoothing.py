@@ -17,7 +17,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from facegraph.plugins.filters.smoothing import smoothing_factor
+
+def _alpha(cutoff, period: float):
+    """one_euro_filter.cc GetAlpha: 1 / (1 + tau / te), tau = 1 / (2 pi cutoff), te the sample period."""
+    tau = 1.0 / (2.0 * np.pi * np.asarray(cutoff))
+    return 1.0 / (1.0 + tau / period)
 
 
 class OneEuro:
@@ -44,9 +48,9 @@ class OneEuro:
         period = t - self._last_t
         self._last_t = t
         dvalue = (values - self._raw) * value_scale / period
-        self._dvalue = self._dvalue + smoothing_factor(self.derivate_cutoff, period) * (dvalue - self._dvalue)
+        self._dvalue = self._dvalue + _alpha(self.derivate_cutoff, period) * (dvalue - self._dvalue)
         cutoff = self.min_cutoff + self.beta * np.abs(self._dvalue)
-        a = smoothing_factor(cutoff, period)
+        a = _alpha(cutoff, period)
         self._value = a * values + (1.0 - a) * self._value
         self._raw = values.copy()
         return self._value.copy()

@@ -2,7 +2,8 @@
 
 Every node here has one input `in` (Weights or Expression) and one output `out` of the
 same type, so they chain in any order. Each replaces NaN/inf values by the last good value
-of that channel (counted as an error) before doing anything else.
+of that channel (counted as an error) before doing anything else. animate.peak (peak.py), which
+makes peaks out of still values, shares their per-channel plumbing (channels.py).
 """
 
 from facegraph.engine.hookspecs import hookimpl
@@ -17,5 +18,6 @@ def facegraph_node_types():
     from facegraph.plugins.filters.hold import HoldFilter
     from facegraph.plugins.filters.mirror import MirrorFilter
     from facegraph.plugins.filters.one_euro import OneEuroFilter
+    from facegraph.plugins.filters.peak import PeakNode
     from facegraph.plugins.filters.remap import RemapFilter
-    return [CalibrateFilter, EmaFilter, HoldFilter, MirrorFilter, OneEuroFilter, RemapFilter]
+    return [CalibrateFilter, EmaFilter, HoldFilter, MirrorFilter, OneEuroFilter, PeakNode, RemapFilter]

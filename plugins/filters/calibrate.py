@@ -5,7 +5,7 @@ the neutral), then `range_frames` more in which the performer makes their widest
 expressions (the maximum per name over the whole capture is stored). A capture starts
 at start-up (`capture: true`, or `auto` with no saved calibration of that `name`), or
 whenever an OSC message to `osc_address` arrives on `osc_host:osc_port`. A finished capture
-is saved as `<name>.json` in the calibrations folder (calibration_store.py) and used at once;
+is saved as `<name>.json` in the calibrations folder (plugins/calibration/store.py) and used at once;
 while capturing, packets pass through with the previous calibration (or unchanged).
 
 Mapping: y = (x - neutral) / (top - neutral), clamped to [0, 1], where top is the observed
@@ -21,11 +21,11 @@ import logging
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, NodeError, Schema
-from facegraph.engine.face_values import Expression
+from facegraph.values.face import Expression
 
-from facegraph.plugins.filters import calibration_store as store
+from facegraph.plugins.calibration import store as store
 from facegraph.plugins.filters.channels import ChannelFilter, has_face, map_tracks
-from facegraph.plugins.filters.osc_trigger import OscTrigger
+from facegraph.plugins.calibration.trigger import OscTrigger
 
 log = logging.getLogger("facegraph")
 

@@ -19,12 +19,13 @@ from typing import Any
 import numpy as np
 
 from facegraph.engine import Input, Node, Output
-from facegraph.engine.face_values import Expression, Pose
+from facegraph.values.face import Expression, Pose
 from facegraph.engine.packet import Packet
-from facegraph.engine.ports import EXPRESSION, WEIGHTS, SameAs, one_of
-from facegraph.engine.values import Weights
+from facegraph.engine.ports import SameAs, one_of
+from facegraph.values.ports import EXPRESSION, WEIGHTS
+from facegraph.values.weights import Weights
 
-from facegraph.plugins.filters.pose import pose_is_finite, pose_to_vector, vector_to_pose
+from facegraph.values.pose import pose_is_finite, pose_to_vector, vector_to_pose
 
 WEIGHTS_OR_EXPRESSION = one_of(WEIGHTS, EXPRESSION)
 WEIGHTS_KEY = ""

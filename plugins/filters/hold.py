@@ -26,10 +26,10 @@ import time
 from collections.abc import Callable
 
 from facegraph.engine import Field, Schema
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 
 from facegraph.plugins.filters.channels import ChannelFilter, has_face
-from facegraph.plugins.filters.easing import EASINGS, blend_values, ease, scale_value
+from facegraph.values.easing import EASINGS, blend_values, ease, scale_value
 
 
 class HoldState:

@@ -8,11 +8,11 @@ import re
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, Schema
-from facegraph.engine.face_values import Gaze
-from facegraph.engine.values import Weights
+from facegraph.values.face import Gaze
+from facegraph.values.weights import Weights
 
 from facegraph.plugins.filters.channels import ChannelFilter
-from facegraph.plugins.filters.pose import mirror_pose
+from facegraph.values.pose import mirror_pose
 
 # Side markers, tried in order; the last occurrence in a name is the one swapped
 # (ARKit "eyeBlinkLeft", Blender "brow_L" / "brow.L", lower-case "left").

@@ -11,7 +11,7 @@ from facegraph.engine import ConfigError, Field, Schema
 from facegraph.engine.errors import did_you_mean
 
 from facegraph.plugins.filters.channels import ChannelFilter
-from facegraph.plugins.filters.easing import smoothstep
+from facegraph.values.easing import smoothstep
 
 log = logging.getLogger("facegraph")
 

@@ -19,9 +19,9 @@ import numpy as np
 
 from facegraph.engine import Field, Input, Node, Output, Schema
 from facegraph.engine.errors import ConfigError
-from facegraph.engine.face_values import Expression, FaceExpression
-from facegraph.engine.ports import EXPRESSION, WEIGHTS
-from facegraph.engine.values import Weights
+from facegraph.values.face import Expression, FaceExpression
+from facegraph.values.ports import EXPRESSION, WEIGHTS
+from facegraph.values.weights import Weights
 
 from facegraph.plugins.mappers.gaze import GazeReader
 

@@ -4,7 +4,7 @@
 prompted shapes' rows of G) and the identity of the mapper file it was fitted for: its SHA-256,
 rig, coefficient set and shapes. `mapper.mlp calibration: NAME` loads it and replaces the file's
 solve constants; a calibration of another mapper is refused in one line, since its rows mean
-nothing to another solve. The store is the one of plugins/filters/calibration_store.py (same
+nothing to another solve. The store is the one of plugins/calibration/store.py (same
 folder, same name rules), so `me.json` (the regressor's neutral) and `me.mapper.json` travel together.
 """
 
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from facegraph.engine.files import MB, read_text_limited
-from facegraph.plugins.filters.calibration_store import CalibrationFileError, calibrations_dir, check_name, write_atomic
+from facegraph.plugins.calibration.store import CalibrationFileError, calibrations_dir, check_name, write_atomic
 
 from facegraph.plugins.mappers.adapt import Adaptation, TrainedSolve, calibrated_constants
 from facegraph.plugins.mappers.files import MapperFile, MapperFileError, embed_external_data, initializers, mapper_from_model, read_onnx

@@ -17,10 +17,9 @@ import time
 from pathlib import Path
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
-from facegraph.engine.face_values import Expression
-from facegraph.engine.ports import EXPRESSION
-from facegraph.plugins.filters import calibration_store as store
-
+from facegraph.values.face import Expression
+from facegraph.values.ports import EXPRESSION
+from facegraph.plugins.calibration import store as store
 from facegraph.plugins.mappers import adapt, calibration
 from facegraph.plugins.mappers.base import FACE_FIELD, column_index, pick_face
 from facegraph.plugins.mappers.files import MapperFileError
@@ -50,7 +49,7 @@ class NeutralBackup:
 def rig_shapes(model_path: str, rig_path: str, names: tuple[str, ...]):
     """The rig's shapes (with their ARKit names) for choosing poses: the given rig, the rig.yaml beside the
     mapper, else the mapper's own names read as ARKit names."""
-    from facegraph.plugins.face.blendshapes import NAMES as ARKIT
+    from facegraph.values.arkit import NAMES as ARKIT
     from facegraph.plugins.rigs.rig import Shape, load_rig
 
     path = Path(rig_path) if rig_path else Path(model_path).parent / "rig.yaml"

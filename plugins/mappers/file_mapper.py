@@ -19,7 +19,7 @@ from facegraph.engine import Field, Schema
 from facegraph.engine.errors import ConfigError, NodeError
 from facegraph.engine.files import inside
 from facegraph.plugins.preview.guard import is_loopback
-from facegraph.engine.ports import EXPRESSION
+from facegraph.values.ports import EXPRESSION
 
 from facegraph.plugins.mappers.base import Mapper, column_index
 from facegraph.plugins.mappers.control import ControlServer

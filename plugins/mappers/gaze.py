@@ -5,7 +5,7 @@
     left_pitch  = PITCH_RANGE * (eyeLookDownLeft  - eyeLookUpLeft)
     right_pitch = PITCH_RANGE * (eyeLookDownRight - eyeLookUpRight)
 
-Signs follow facegraph.engine.face_values.Gaze: yaw > 0 looks toward the subject's left (the
+Signs follow facegraph.values.face.Gaze: yaw > 0 looks toward the subject's left (the
 left eye looks out, the right eye in), pitch > 0 looks down. A score of 1 is taken as the
 eye's usual range of motion (30 degrees sideways, 25 up or down). Names match
 case-insensitively (eyeLookOutLeft or EyeLookOutLeft).
@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 
-from facegraph.engine.face_values import FaceExpression, Gaze
+from facegraph.values.face import FaceExpression, Gaze
 
 YAW_RANGE = 30.0
 PITCH_RANGE = 25.0

@@ -6,7 +6,7 @@ import logging
 from types import SimpleNamespace
 
 from facegraph.engine import Field, Schema
-from facegraph.plugins.filters.calibration_store import check_name
+from facegraph.plugins.calibration.store import check_name
 
 from facegraph.plugins.mappers.file_mapper import CONTROL_SCHEMA, FileMapper
 from facegraph.plugins.mappers.files import MapperFile, MapperFileError, cached, load_onnx_mapper

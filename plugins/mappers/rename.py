@@ -8,8 +8,8 @@ import numpy as np
 
 from facegraph.engine import Field, Schema
 from facegraph.engine.errors import ConfigError, did_you_mean
-from facegraph.engine.ports import EXPRESSION
-from facegraph.plugins.face.blendshapes import NAMES as BLENDSHAPE_NAMES
+from facegraph.values.ports import EXPRESSION
+from facegraph.values.arkit import NAMES as BLENDSHAPE_NAMES
 
 from facegraph.plugins.mappers.base import Mapper, check_regressor_field, column_index
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from facegraph.engine import Field, Schema
-from facegraph.engine.face_values import FaceExpression
+from facegraph.values.face import FaceExpression
 
 from facegraph.plugins.mappers.base import Mapper
 

@@ -1,7 +1,7 @@
 """The page's two controls, sent to the nodes' own OSC endpoints (the same path as any OSC tool).
 
 - neutral capture: one OSC message to the trigger of regressor.geometry or filter.calibrate
-  (`osc_port`, address /facegraph/neutral or /facegraph/calibrate; osc_trigger.py);
+  (`osc_port`, address /facegraph/neutral or /facegraph/calibrate; plugins/calibration/trigger.py);
 - mapper swap: `/facegraph/mapper/<node>/load PATH` to a mapper's `control_port`
   (mappers/control.py), whose reply (`loaded` or `error` with the one-line reason) is
   passed back to the page word for word.

@@ -86,7 +86,7 @@ def _sibling_mappers(path: Path) -> list[str]:
 
 def _fits(name: str, model: str, folder: str) -> bool:
     """Whether performer `name` has a saved calibration of this mapper file (said in the log either way)."""
-    from facegraph.plugins.filters.calibration_store import CalibrationFileError, calibrations_dir
+    from facegraph.plugins.calibration.store import CalibrationFileError, calibrations_dir
     from facegraph.plugins.mappers import calibration
     from facegraph.plugins.mappers.files import MapperFileError
 

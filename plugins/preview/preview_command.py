@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     if args.mode is not None:
         spec.mode = args.mode
     graph = build_graph(spec)   # the user's graph alone first: its own mistakes are named as usual
-    from facegraph.plugins.filters.calibration_store import check_name
+    from facegraph.plugins.calibration.store import check_name
 
     if args.calibration and check_name(args.calibration):
         raise FacegraphError(f"--calibration: {check_name(args.calibration)}")

@@ -20,8 +20,9 @@ import cv2
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
-from facegraph.engine.ports import EXPRESSION, FRAME, LANDMARKS, WEIGHTS
-from facegraph.plugins.filters import calibration_store as store
+from facegraph.engine.ports import FRAME
+from facegraph.values.ports import EXPRESSION, LANDMARKS, WEIGHTS
+from facegraph.plugins.calibration import store as store
 from facegraph.plugins.net.latest_slot import LatestSlot
 from facegraph.plugins.rigs.rig import RigError, load_rig
 

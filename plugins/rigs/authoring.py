@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from facegraph.plugins.filters.easing import smoothstep
+from facegraph.values.easing import smoothstep
 
 
 def gaussian(points: np.ndarray, centre: Sequence[float], radius: float, dims: Sequence[int] = (0, 1, 2)) -> np.ndarray:

@@ -11,7 +11,7 @@ from datetime import datetime
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
 from facegraph.engine.errors import FatalNodeError
-from facegraph.engine.ports import WEIGHTS
+from facegraph.values.ports import WEIGHTS
 
 from facegraph.plugins.sinks.head import live_link_angles
 from facegraph.plugins.sinks.last_line import cut_to_last_line

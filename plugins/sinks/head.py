@@ -1,6 +1,6 @@
 """Head pose and gaze in the conventions of the protocols the sinks speak.
 
-facegraph's pose (engine/face_values.Pose) rotates the face into camera space: right-handed,
+facegraph's pose (values/face.py Pose) rotates the face into camera space: right-handed,
 x to the image's right (the subject's left), y up, z toward the viewer, R = Rz(roll) Ry(yaw)
 Rx(pitch); yaw > 0 turns toward the subject's left, pitch > 0 nods down, roll > 0 tilts
 counter-clockwise in the image (toward the subject's right shoulder). Gaze (Gaze) uses the
@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
-from facegraph.engine.face_values import Gaze, Pose
-from facegraph.plugins.filters.pose import pose_is_finite, rotation_to_vector, vector_to_rotation
+from facegraph.values.face import Gaze, Pose
+from facegraph.values.pose import pose_is_finite, rotation_to_vector, vector_to_rotation
 
 _FLIP_X = np.diag([-1.0, 1.0, 1.0])
 

@@ -20,7 +20,7 @@ import socket
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
-from facegraph.engine.ports import WEIGHTS
+from facegraph.values.ports import WEIGHTS
 
 from facegraph.plugins.net.udp_peer import TargetRefused, UdpPeer, describe
 

@@ -8,7 +8,7 @@ import sys
 
 from facegraph.engine import Field, Input, NodeError, Schema, Sink
 from facegraph.engine.errors import FatalNodeError
-from facegraph.engine.values import to_jsonable
+from facegraph.engine.jsonable import to_jsonable
 
 from facegraph.plugins.sinks.last_line import cut_to_last_line
 

@@ -20,7 +20,7 @@ from datetime import datetime
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, Input, Schema, Sink
-from facegraph.engine.ports import WEIGHTS
+from facegraph.values.ports import WEIGHTS
 
 from facegraph.plugins.net.udp_peer import UdpPeer, describe
 

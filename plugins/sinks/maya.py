@@ -7,7 +7,7 @@ import time
 
 from facegraph.engine import ConfigError, Field, Input, Schema, Sink
 from facegraph.engine.errors import FatalNodeError
-from facegraph.engine.ports import WEIGHTS
+from facegraph.values.ports import WEIGHTS
 from facegraph.plugins.sinks.head import usable_pose
 from facegraph.plugins.net.maya_port import (SENTINEL, CommandPort, MayaUnavailable, pack_commands, valid_attr,
                                              valid_node, weight_calls)

@@ -12,7 +12,7 @@ from pythonosc.osc_bundle_builder import IMMEDIATELY
 from pythonosc.osc_message_builder import OscMessageBuilder
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
-from facegraph.engine.ports import WEIGHTS
+from facegraph.values.ports import WEIGHTS
 
 from facegraph.plugins.net.udp_peer import UdpPeer, describe
 from facegraph.plugins.rigs.rig import RigError

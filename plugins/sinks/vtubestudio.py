@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
-from facegraph.engine.ports import WEIGHTS
+from facegraph.values.ports import WEIGHTS
 from facegraph.engine.user_dirs import platform_dir
 from facegraph.plugins.net.latest_slot import LatestSlot
 from facegraph.plugins.net.vtubestudio_api import (REQUIRES_AUTHENTICATION, TOKEN_DENIED, Session, TokenStore,

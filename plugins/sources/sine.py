@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from facegraph.engine import Field, Output, Schema, Source
-from facegraph.engine.ports import WEIGHTS
-from facegraph.engine.values import Weights
+from facegraph.values.ports import WEIGHTS
+from facegraph.values.weights import Weights
 
 
 class SineSource(Source):

@@ -63,9 +63,9 @@ class RenderActor:
     """One render worker on a Ray node: the shipped files unpacked, then dataset.py's worker state."""
 
     def __init__(self, rig_zip: bytes, rig_file: str, size: int, info: Stage1Info, model: tuple | None,
-                 store_model: bytes | None, files: dict, neutral: str,
+                 store_models: dict[str, bytes], files: dict, neutral: str,
                  mirror: bool = False, people=None):
-        from facegraph.engine.batch.ray import install_shipped_model
+        from facegraph.engine.batch.ray import install_shipped_models
 
         self.folder = Path(tempfile.mkdtemp(prefix="facegraph-ray-rig-"))
         with zipfile.ZipFile(io.BytesIO(rig_zip)) as archive:
@@ -75,7 +75,7 @@ class RenderActor:
             model_path = str(self.folder / model[0])
             Path(model_path).write_bytes(model[1])
         else:                     # the model store's: into this node's store unless it has it verified
-            install_shipped_model(store_model, self.folder)
+            install_shipped_models(store_models, self.folder)
         config = dict(info.config)
         for key, (name, data) in files.items():
             path = self.folder / "files" / key / name
@@ -93,12 +93,13 @@ class RenderActor:
 
 
 def _model_bytes(model: str):
-    """(None, the store's bundle) for model '', or ((name, bytes) of the user's .task, None)."""
+    """(None, {store name: bytes}) for model '', or ((name, bytes) of the user's .task, {})."""
     from facegraph.engine import models
+    from facegraph.plugins.face.bundle import MODEL_NAME
 
     if model:
-        return _file_bytes(model, "face model bundle"), None
-    return None, models.ensure(models.DEFAULT_MODEL).read_bytes()
+        return _file_bytes(model, "face model bundle"), {}
+    return None, {MODEL_NAME: models.ensure(MODEL_NAME).read_bytes()}
 
 
 def ray_features(rig, weights: np.ndarray, info: Stage1Info, size: int, workers: int, model: str,
@@ -113,7 +114,7 @@ def ray_features(rig, weights: np.ndarray, info: Stage1Info, size: int, workers:
     schema = info.regressor_class().config_schema.fields   # the files it reads: declared file="read"
     files = {key: _file_bytes(str(value), f"regressor's {key} file")
              for key, value in info.config.items() if value and key in schema and schema[key].file == "read"}
-    user_model, store_model = _model_bytes(model)
+    user_model, store_models = _model_bytes(model)
     n = len(weights)
     features = np.full((n, len(info.names)), np.nan, np.float32)
     found = np.zeros(n, bool)
@@ -122,7 +123,7 @@ def ray_features(rig, weights: np.ndarray, info: Stage1Info, size: int, workers:
         # no max_restarts: Ray would warn that restarts need the arguments kept in the object store;
         # a lost actor is replaced here instead, and only its chunks are rendered again
         actor_class = ray.remote(num_cpus=1)(RenderActor)
-        rig_ref, model_ref, files_ref = ray.put(rig_zip), ray.put(store_model), ray.put(files)
+        rig_ref, model_ref, files_ref = ray.put(rig_zip), ray.put(store_models), ray.put(files)
 
         def new_actor():
             return actor_class.remote(rig_ref, rig_file, size, info, user_model, model_ref, files_ref, neutral,

@@ -6,7 +6,7 @@
     coefficients = stage1.from_image(frame_bgr)      # (len(info.names),) float32, or None: no face
     coefficients = stage1.from_landmarks(points)     # (478, 3) pixels -> the same (landmark regressors)
 
-The regressor is the very object its graph node runs (engine/regressor.py), with the
+The regressor is the very object its graph node runs (plugins/face/regressor.py), with the
 same config, so `coefficient_set` and `names` are exactly what the node emits and a mapper
 trained here is accepted by mapper.mlp wired after that node. Every training render is an
 unrelated still: image mode, detection on every frame, no tracking, no smoothing.
@@ -71,7 +71,7 @@ class Stage1:
 
     def __init__(self, info: Stage1Info, model: str = "", mirror: bool = False):
         from facegraph.plugins.face.pipeline import FaceLandmarker
-        from facegraph.engine.regressor import IMAGE
+        from facegraph.plugins.face.regressor import IMAGE
 
         cls = info.regressor_class()
         self.info = info
@@ -100,8 +100,8 @@ class Stage1:
 
     def face_input(self, frame: np.ndarray):
         """The FaceInput of the first face in a BGR image, as the regressor's node would get it; None: no face."""
-        from facegraph.engine.face_values import Face, FaceLandmarks
-        from facegraph.engine.regressor import FaceInput
+        from facegraph.values.face import Face, FaceLandmarks
+        from facegraph.plugins.face.regressor import FaceInput
 
         h, w = frame.shape[:2]
         if "landmarks" not in self.needs:
@@ -134,8 +134,8 @@ class Stage1:
 
     def from_landmarks(self, points_px: np.ndarray, size: tuple[int, int] = (256, 256)) -> np.ndarray | None:
         """Coefficients from landmark pixels (478, 2 or 3): the geometric fast path, landmark regressors only."""
-        from facegraph.engine.face_values import FaceLandmarks
-        from facegraph.engine.regressor import FaceInput
+        from facegraph.values.face import FaceLandmarks
+        from facegraph.plugins.face.regressor import FaceInput
 
         assert self.reads_landmarks_only, "make_dataset refuses the geometric route for pixel regressors"
         points = np.asarray(points_px, np.float32)

@@ -7,6 +7,7 @@ import subprocess
 import pytest
 
 from facegraph.engine import models
+from facegraph.plugins.face.bundle import MODEL_NAME
 from facegraph.engine.ports import port_type_named
 from facegraph.engine.registry import BUILTIN_PLUGINS, PluginError, load_registry
 from tests.conftest import REPO, run_facegraph
@@ -96,7 +97,7 @@ def test_port_types_and_model_entries_come_from_hooks(site):
     assert str(port_type_named("TestMesh")) == "TestMesh"
     assert registry.models["tiny-mesh"].package == "tinypkg==1.0"
     assert models.spec("tiny-mesh").member == "tiny/tiny.bin"          # the store finds it by name
-    assert "tiny-mesh" in models.catalogue() and models.DEFAULT_MODEL in models.catalogue()
+    assert "tiny-mesh" in models.catalogue() and MODEL_NAME in models.catalogue()
 
 
 def test_a_port_type_clash_is_named(site):
@@ -112,7 +113,7 @@ def test_facegraph_plugins_loads_only_the_named_entry_points(site, monkeypatch):
     monkeypatch.setenv("FACEGRAPH_PLUGINS", "mesh")
     assert "tiny-mesh" in load_registry().models                      # the clashing one was not loaded
     monkeypatch.setenv("FACEGRAPH_PLUGINS", "nothing_by_that_name")
-    assert load_registry().models == {} and "source.sine" in load_registry().types   # built-ins always load
+    assert list(load_registry().models) == [MODEL_NAME] and "source.sine" in load_registry().types   # built-ins always load
 
 
 def test_facegraph_trace_hooks_prints_each_hook_call(tmp_path):
@@ -130,13 +131,19 @@ def tracked_engine_modules():
     return [REPO / name for name in listed.stdout.split()]
 
 
-def test_engine_imports_nothing_from_plugins():
+# The engine is face- and protocol-neutral: the face domain (facegraph.values, plugins/face) and the
+# wire protocols (ZeroMQ, OSC, msgpack, WebSocket) and images (OpenCV) belong to the families.
+NOT_FOR_THE_ENGINE = ("facegraph.plugins", "facegraph.values", "zmq", "pythonosc", "msgpack", "websockets", "cv2")
+
+
+def test_engine_imports_nothing_face_or_protocol_specific():
     offenders = []
     for path in tracked_engine_modules():
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else (
                 [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else [])
-            offenders += [f"{path.name}:{node.lineno} imports {n}" for n in names if n.startswith("facegraph.plugins")]
+            offenders += [f"{path.relative_to(REPO)}:{node.lineno} imports {n}" for n in names
+                          if any(n == banned or n.startswith(banned + ".") for banned in NOT_FOR_THE_ENGINE)]
     assert len(tracked_engine_modules()) > 20
-    assert not offenders, ("engine/ must not import plugins/; a command that needs plugin code is that plugin's "
-                           f"facegraph_cli_commands hook: {offenders}")
+    assert not offenders, ("engine/ must not import plugins/, values/ or a protocol library; a command that needs "
+                           f"plugin code is that plugin's facegraph_cli_commands hook: {offenders}")

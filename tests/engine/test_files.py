@@ -48,7 +48,7 @@ def test_a_fifo_is_refused_without_blocking(tmp_path):
 @pytest.mark.parametrize("kind", ["graph", "rig", "onnx", "json", "calibration"])
 def test_every_loader_refuses_dev_zero_in_one_line(kind, tmp_path):
     from facegraph.engine.spec import load_spec
-    from facegraph.plugins.filters import calibration_store
+    from facegraph.plugins.calibration import store as calibration_store
     from facegraph.plugins.mappers.files import MapperFileError, load_linear, load_onnx_mapper
     from facegraph.plugins.rigs.rig import load_rig
 

@@ -16,7 +16,7 @@ def test_control_characters_become_visible_escapes():
 def test_an_osc_address_with_escape_codes_is_logged_escaped(caplog):
     from pythonosc.osc_message_builder import OscMessageBuilder
 
-    from facegraph.plugins.filters.osc_trigger import OscTrigger
+    from facegraph.plugins.calibration.trigger import OscTrigger
 
     trigger = OscTrigger("127.0.0.1", 0, "/facegraph/\x1b\x07neutral", "t")
     try:
@@ -40,7 +40,7 @@ def test_a_burst_of_triggers_is_a_line_a_second_not_a_line_each(caplog):
 
     from pythonosc.osc_message_builder import OscMessageBuilder
 
-    from facegraph.plugins.filters.osc_trigger import OscTrigger
+    from facegraph.plugins.calibration.trigger import OscTrigger
 
     trigger = OscTrigger("127.0.0.1", 0, "/facegraph/neutral", "t")
     datagram = OscMessageBuilder("/facegraph/neutral").build().dgram

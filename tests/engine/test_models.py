@@ -9,6 +9,7 @@ import zipfile
 import pytest
 
 from facegraph.engine import models
+from facegraph.plugins.face.bundle import MODEL_NAME
 from facegraph.engine.models import ModelError, ModelSpec
 
 PAYLOAD = b"not really a model, but bytes with a known checksum"
@@ -20,7 +21,7 @@ def store(tmp_path, monkeypatch):
     monkeypatch.setenv(models.HOME_ENV, str(tmp_path / "home"))
     entry = ModelSpec("tiny", "tiny.bin", hashlib.sha256(PAYLOAD).hexdigest(), "tinypkg==1.0",
                       "tinypkg/data/tiny.bin", "CC0", "a test model")
-    monkeypatch.setitem(models.CATALOGUE, "tiny", entry)
+    monkeypatch.setitem(models._builtin_models(), "tiny", entry)
     calls = []
 
     def fake_download(requirement, dest):
@@ -41,7 +42,7 @@ def store(tmp_path, monkeypatch):
 def test_home_follows_facegraph_home(tmp_path, monkeypatch):
     monkeypatch.setenv(models.HOME_ENV, str(tmp_path))
     assert models.home() == tmp_path / "models"
-    assert models.model_path(models.DEFAULT_MODEL) == tmp_path / "models" / models.DEFAULT_MODEL / "face_landmarker.task"
+    assert models.model_path(MODEL_NAME) == tmp_path / "models" / MODEL_NAME / "face_landmarker.task"
 
 
 def test_default_home_is_under_the_user_cache(monkeypatch, tmp_path):

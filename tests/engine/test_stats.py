@@ -7,7 +7,7 @@ import numpy as np
 from facegraph.engine.packet import Packet
 from facegraph.engine.stats import GraphStats, LatencyRecorder, NodeStats
 from facegraph.engine.testing import TESTING_TYPES, run_graph, source
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 from tests.plugins.iohelpers import write_video
 
 

@@ -14,7 +14,7 @@ from hypothesis import given, strategies as st
 from pythonosc.osc_message_builder import OscMessageBuilder
 
 from facegraph.engine.errors import FacegraphError
-from facegraph.plugins.filters.osc_trigger import OscTrigger
+from facegraph.plugins.calibration.trigger import OscTrigger
 from facegraph.plugins.mappers.control import ControlServer
 
 from .support import FUZZ, no_hang

@@ -8,7 +8,7 @@ import msgpack
 import numpy as np
 from hypothesis import given, strategies as st
 
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 from facegraph.plugins.wire import WireError, decode_message, encode_packet
 
 from .support import FUZZ, no_hang

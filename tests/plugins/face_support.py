@@ -21,8 +21,9 @@ PORTRAIT = REPO / "graphs" / "media" / "astronaut.jpg"
 @functools.cache
 def model_ready() -> Path:
     from facegraph.engine import models
+    from facegraph.plugins.face.bundle import MODEL_NAME
 
-    return models.ensure(models.DEFAULT_MODEL)
+    return models.ensure(MODEL_NAME)
 
 
 def portrait() -> np.ndarray:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from facegraph.engine.face_values import Expression, FaceExpression, Pose
-from facegraph.engine.values import Weights
+from facegraph.values.face import Expression, FaceExpression, Pose
+from facegraph.values.weights import Weights
 
 
 def weights(mapping: dict, face: bool = True) -> Weights:

@@ -9,7 +9,7 @@ import numpy as np
 import onnx
 from onnx import TensorProto, helper, numpy_helper
 
-from facegraph.engine.face_values import Expression, FaceExpression
+from facegraph.values.face import Expression, FaceExpression
 
 REGRESSOR = "mediapipe.blendshapes52"
 COEFFS = tuple(f"c{i}" for i in range(8))

@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from facegraph.engine import Field, Output, Schema, Source, testing
-from facegraph.engine.face_values import Expression, FaceExpression
-from facegraph.engine.ports import EXPRESSION, FRAME, WEIGHTS
-from facegraph.engine.values import Weights
+from facegraph.values.face import Expression, FaceExpression
+from facegraph.engine.ports import FRAME
+from facegraph.values.ports import EXPRESSION, WEIGHTS
+from facegraph.values.weights import Weights
 
 CHROMIUM = os.environ.get("FACEGRAPH_CHROMIUM", "/usr/bin/chromium")
 # Playwright drives the system Chromium (no `playwright install`); SwiftShader gives WebGL without a GPU

@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="write the full report here")
     args = parser.parse_args(argv)
 
-    from facegraph.plugins.face.blendshapes import NAMES as BLENDSHAPE_NAMES
+    from facegraph.values.arkit import NAMES as BLENDSHAPE_NAMES
     from facegraph.plugins.face.pipeline import FaceLandmarker
 
     rig = load_rig(args.rig)

@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="write the full report here")
     args = parser.parse_args(argv)
 
-    from facegraph.plugins.face.blendshapes import NAMES
+    from facegraph.values.arkit import NAMES
     from facegraph.plugins.face.pipeline import FaceLandmarker
 
     rig = load_rig(args.rig)

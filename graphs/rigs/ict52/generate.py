@@ -455,7 +455,7 @@ def build(data_path: Path, out: Path) -> dict:
 
 def shape_entry(name: str) -> dict:
     """name, au, side, region and the ARKit coefficient(s) the shape should move."""
-    from facegraph.plugins.face.blendshapes import NAMES as ARKIT
+    from facegraph.values.arkit import NAMES as ARKIT
 
     side = name[-1] if name[-2:] in ("_L", "_R") else "C"
     base = name[:-2] if side != "C" else name

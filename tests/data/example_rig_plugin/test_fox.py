@@ -2,7 +2,7 @@
 
 import pytest
 
-from facegraph.engine.face_values import Expression, FaceExpression
+from facegraph.values.face import Expression, FaceExpression
 from facegraph.engine.testing import run_node
 from facegraph_example_rig.nodes import FoxMapper
 

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from facegraph.engine import GraphError, Input, Node, build_graph
-from facegraph.engine.face_values import Expression, FaceLandmarks, Landmarks
-from facegraph.engine.ports import EXPRESSION
+from facegraph.values.face import Expression, FaceLandmarks, Landmarks
+from facegraph.values.ports import EXPRESSION
 from facegraph.engine.testing import TESTING_TYPES, run_graph, source, stamped
-from facegraph.plugins.face.blendshapes import NAMES
+from facegraph.values.arkit import NAMES
 from tests.plugins.face_support import model_ready, portrait, rotate
 
 

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from facegraph.engine.face_values import Faces
+from facegraph.values.face import Faces
 from facegraph.engine.testing import run_graph, source, stamped
 from tests.plugins.face_support import model_ready, portrait, two_faces
 

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from facegraph.engine.face_values import Landmarks
+from facegraph.values.face import Landmarks
 from facegraph.plugins.face import bundle
 from facegraph.plugins.face.blazeface import BlazeFace
 from facegraph.plugins.face.facemesh import FaceMesh, FaceTracker

@@ -7,7 +7,7 @@ import logging
 import numpy as np
 import pytest
 
-from facegraph.engine.face_values import Expression, FaceExpression, FaceLandmarks, Landmarks
+from facegraph.values.face import Expression, FaceExpression, FaceLandmarks, Landmarks
 from facegraph.engine.testing import run_graph, run_node, source
 from facegraph.plugins.face import bundle
 from facegraph.plugins.face.crops import NormRect
@@ -147,7 +147,7 @@ def test_geometry_reads_its_neutral_image_as_the_landmarks_it_gets(tmp_path):
 
 
 def test_a_neutral_captured_one_way_warns_once_when_read_the_other(tmp_path, caplog):
-    from facegraph.engine.regressor import FaceInput
+    from facegraph.plugins.face.regressor import FaceInput
     from facegraph.plugins.face.regressor_geometry import GeometryRegressor
 
     face = np.random.default_rng(2).normal(size=(478, 3)) * 30 + 128

@@ -13,11 +13,11 @@ from pythonosc.udp_client import SimpleUDPClient
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
-from facegraph.engine.face_values import FaceLandmarks, Landmarks
+from facegraph.values.face import FaceLandmarks, Landmarks
 from facegraph.engine.testing import TESTING_TYPES, run_graph, source
 from facegraph.plugins.face.alignment import STABLE_POINTS, CanonicalFrame, similarity
 from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES, SET_NAME, WITH_SCORES, GeometryRegressor
-from facegraph.engine.regressor import FaceInput
+from facegraph.plugins.face.regressor import FaceInput
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
 from tests.plugins.face_support import portrait
@@ -230,7 +230,7 @@ def test_a_generic_neutral_reads_a_face_as_a_face():
 
 
 def test_a_mapper_of_another_stage1_is_refused_after_the_geometric_one(tmp_path, renders):
-    from facegraph.plugins.face.blendshapes import NAMES, SET_NAME as SCORES
+    from facegraph.values.arkit import NAMES, SET_NAME as SCORES
     from facegraph.plugins.training.export import save_mlp
     from facegraph.plugins.training.mlp import MLP, MLPConfig
 

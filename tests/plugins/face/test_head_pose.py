@@ -19,9 +19,9 @@ from pythonosc.osc_message import OscMessage
 
 from facegraph.engine import Packet
 from facegraph.engine.errors import GraphError
-from facegraph.engine.face_values import Expression, FaceExpression, Gaze, Pose
+from facegraph.values.face import Expression, FaceExpression, Gaze, Pose
 from facegraph.engine.testing import run_node, stamped
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 from facegraph.plugins.mappers.vrm import VrmMapper
 from facegraph.plugins.sinks.vmc_avatar import STANDARD
 from tests.fakes.maya_server import FakeMayaServer

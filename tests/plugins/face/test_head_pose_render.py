@@ -16,7 +16,7 @@ import pytest
 from pythonosc.osc_bundle import OscBundle
 
 from facegraph.engine import build_graph
-from facegraph.engine.face_values import Expression, FaceExpression
+from facegraph.values.face import Expression, FaceExpression
 from facegraph.engine.testing import TESTING_TYPES, source
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
@@ -30,7 +30,7 @@ from tests.support import FACS50, rotate
 @pytest.fixture(scope="module")
 def expressions():
     model_ready()
-    from facegraph.plugins.face.blendshapes import NAMES
+    from facegraph.values.arkit import NAMES
     from facegraph.plugins.face.regressor_blendshapes import pose_from_matrix
     from facegraph.plugins.face.pipeline import FaceLandmarker
 
@@ -76,11 +76,11 @@ def test_a_turned_render_reaches_vmc_and_live_link_face_with_the_right_sign(expr
 def test_gaze_from_iris_offsets_agrees_with_the_eye_look_scores_on_a_rig_looking_sideways():
     """facs50's gazeLeft/gazeRight shapes, read two independent ways: MediaPipe's eyeLook scores
     and the iris centres' offsets from the rig's neutral (regressor.geometry)."""
-    from facegraph.engine.face_values import FaceLandmarks
-    from facegraph.plugins.face.blendshapes import NAMES
+    from facegraph.values.face import FaceLandmarks
+    from facegraph.values.arkit import NAMES
     from facegraph.plugins.face.regressor_geometry import GeometryRegressor
     from facegraph.plugins.face.pipeline import FaceLandmarker
-    from facegraph.engine.regressor import FaceInput
+    from facegraph.plugins.face.regressor import FaceInput
     from facegraph.plugins.mappers.gaze import GazeReader
 
     rig = load_rig(FACS50)

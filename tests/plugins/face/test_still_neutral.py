@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from facegraph.engine.face_values import FaceLandmarks
-from facegraph.engine.regressor import FaceInput
+from facegraph.values.face import FaceLandmarks
+from facegraph.plugins.face.regressor import FaceInput
 from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES, GeometryRegressor
 from facegraph.plugins.face.still_neutral import DEFAULT_PATH, StillNeutral, build_still_neutral
 

@@ -6,7 +6,7 @@ import pytest
 from facegraph.engine import GraphError, build_graph
 from facegraph.engine import Packet
 from facegraph.engine.runtime import StartError
-from facegraph.plugins.animate.peak import PeakNode, curve, frame_counts
+from facegraph.plugins.filters.peak import PeakNode, curve, frame_counts
 from facegraph.engine.testing import open_node, run_node, stamped
 
 from tests.plugins.filter_support import NO_FACE, expression, pose, weights

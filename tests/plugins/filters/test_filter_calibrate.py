@@ -9,7 +9,7 @@ from pythonosc.udp_client import SimpleUDPClient
 
 from facegraph.engine import GraphError, Packet, build_graph
 from facegraph.engine.runtime import StartError
-from facegraph.plugins.filters import calibration_store as store
+from facegraph.plugins.calibration import store as store
 from facegraph.plugins.filters.calibrate import CalibrateFilter, Calibrator
 from facegraph.engine.testing import open_node, run_node, stamped
 
@@ -122,7 +122,7 @@ def test_osc_message_on_the_local_port_starts_a_new_capture(tmp_path):
 
 
 def test_calibration_names_cannot_leave_the_folder_or_end_in_a_newline():
-    from facegraph.plugins.filters.calibration_store import check_name
+    from facegraph.plugins.calibration.store import check_name
 
     assert check_name("stage-left_2") is None
     for bad in ("../x", "a/b", "default\n", ".hidden", ""):

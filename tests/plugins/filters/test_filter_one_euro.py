@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from facegraph.engine import GraphError, Packet, build_graph
-from facegraph.engine.face_values import Expression, FaceExpression
+from facegraph.values.face import Expression, FaceExpression
 from facegraph.engine.testing import TESTING_TYPES, open_node, run_graph, run_node, source, stamped
 from facegraph.plugins.filters.channels import MAX_TRACKS
 from facegraph.plugins.filters.one_euro import OneEuroFilter

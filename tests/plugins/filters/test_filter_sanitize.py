@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from facegraph.engine.face_values import Expression, FaceExpression, Pose
+from facegraph.values.face import Expression, FaceExpression, Pose
 from facegraph.plugins.filters.channels import Sanitizer
 from facegraph.engine.testing import run_node, stamped
 

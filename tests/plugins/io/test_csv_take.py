@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from facegraph.engine.testing import run_node
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 from tests.fakes.livelink_csv import LLF_HEADER, read_like_epic
 from tests.support import ARKIT
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from facegraph.engine import build_graph
 from facegraph.engine.testing import TESTING_TYPES, run_graph, run_node, source
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 from facegraph.plugins.util.delay import DelayNode
 
 

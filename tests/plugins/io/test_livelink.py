@@ -17,9 +17,9 @@ import pytest
 
 from facegraph.engine import Packet, build_graph
 from facegraph.engine.errors import GraphError
-from facegraph.engine.face_values import Gaze, Pose
+from facegraph.values.face import Gaze, Pose
 from facegraph.engine.testing import TESTING_TYPES, Running, source
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 
 from tests.plugins.filter_support import pose
 from tests.fakes.livelink_decoder import decode

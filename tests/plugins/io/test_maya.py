@@ -10,7 +10,7 @@ import pytest
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.engine.testing import TESTING_TYPES, Pause, source
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 from facegraph.plugins.net.maya_port import pack_commands
 from tests.fakes.maya_server import FakeMayaServer
 from tests.support import ARKIT

@@ -9,7 +9,7 @@ from pythonosc.osc_message import OscMessage
 
 from facegraph.engine.errors import GraphError
 from facegraph.engine.testing import run_node
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 from tests.fakes.osc_receiver import OscReceiver, datagrams
 from tests.support import ARKIT
 

@@ -12,7 +12,7 @@ from pythonosc.osc_bundle import OscBundle
 
 from facegraph.engine.errors import GraphError
 from facegraph.engine.testing import run_node
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 from facegraph.plugins.sinks.vmc_avatar import STANDARD, AvatarError, rest_positions
 from tests.fakes.osc_receiver import datagrams
 from tests.plugins.filter_support import pose

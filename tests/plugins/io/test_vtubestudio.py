@@ -14,10 +14,10 @@ import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
-from facegraph.engine.face_values import Gaze, Pose
+from facegraph.values.face import Gaze, Pose
 from facegraph.engine.testing import TESTING_TYPES, source
-from facegraph.engine.values import Weights
-from facegraph.plugins.filters.pose import vector_to_rotation
+from facegraph.values.weights import Weights
+from facegraph.values.pose import vector_to_rotation
 from facegraph.plugins.sinks.vtubestudio import PARAMETERS, REST, ScoreReader, parameters
 from tests.fakes.vtubestudio_server import FakeVTubeStudio
 from tests.support import ARKIT

@@ -13,10 +13,9 @@ import zmq
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
-from facegraph.engine.face_values import (Expression, Face, FaceExpression, FaceLandmarks, Faces, Landmarks,
-                                          Pose)
+from facegraph.values.face import Expression, Face, FaceExpression, FaceLandmarks, Faces, Landmarks, Pose
 from facegraph.engine.testing import TESTING_TYPES, Running, collect, run_graph, source
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 from facegraph.plugins.wire import WireError, decode_message, encode_end, encode_packet
 
 

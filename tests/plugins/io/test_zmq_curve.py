@@ -13,7 +13,7 @@ from zmq.utils import z85
 from facegraph.engine import build_graph
 from facegraph.plugins.net import keys
 from facegraph.engine.errors import GraphError
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 from facegraph.plugins.wire import encode_end, encode_packet
 
 from tests.plugins.zmq_peers import Receiver, free_port, publisher, wait_subscribed

@@ -6,7 +6,7 @@ import time
 import numpy as np
 import zmq
 
-from facegraph.engine.values import Weights
+from facegraph.values.weights import Weights
 from facegraph.plugins.wire import encode_end, encode_packet
 
 from tests.plugins.zmq_peers import Receiver, free_port, publisher, wait_subscribed

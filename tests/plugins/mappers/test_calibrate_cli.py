@@ -104,8 +104,7 @@ def old_neutral(folder: Path) -> bytes:
     from facegraph.plugins.face.neutral import generic_neutral
     from facegraph.plugins.face.regressor_appearance import LOOK_NAMES
     from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES
-    from facegraph.plugins.filters import calibration_store as store
-
+    from facegraph.plugins.calibration import store as store
     values = tuple(float(v) for v in generic_neutral("").reshape(-1)) + (0.0,) * len(LOOK_NAMES)
     path = store.save(store.Calibration("me", OFFSET_NAMES + LOOK_NAMES, values, values, 30), folder)
     return path.read_bytes()

@@ -93,7 +93,7 @@ def test_wiring_to_another_regressor_fails_validation_naming_both(tmp_path):
 
 def _fake_regressor(coefficient_set):
     from facegraph.engine import Input, Node, Output
-    from facegraph.engine.ports import EXPRESSION
+    from facegraph.values.ports import EXPRESSION
 
     class FakeRegressor(Node):
         """Stands in for a stage-1 regressor producing one coefficient set."""

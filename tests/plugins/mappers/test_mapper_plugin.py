@@ -16,7 +16,7 @@ import pytest
 from facegraph.engine import build_graph
 from facegraph.engine.registry import load_registry
 from facegraph.engine.testing import TESTING_TYPES, source
-from facegraph.plugins.face.blendshapes import NAMES
+from facegraph.values.arkit import NAMES
 from tests.conftest import run_facegraph
 from tests.plugins.mapper_helpers import expression
 
@@ -76,7 +76,7 @@ def test_character_refuses_another_regressor(installed):
 
     registry = load_registry()
     from facegraph.engine import Input, Node, Output
-    from facegraph.engine.ports import EXPRESSION
+    from facegraph.values.ports import EXPRESSION
 
     class Other(Node):
         """A regressor of another coefficient set."""

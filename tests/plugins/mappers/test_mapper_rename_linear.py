@@ -23,7 +23,7 @@ def test_rename_maps_names_with_gains_and_clamps():
 
 
 def test_rename_face_largest_uses_meta_scale():
-    from facegraph.engine.face_values import Expression, FaceExpression
+    from facegraph.values.face import Expression, FaceExpression
 
     small = FaceExpression(COEFFS, np.zeros(8), track_id=1, meta={"scale": 0.5})
     big = FaceExpression(COEFFS, np.ones(8), track_id=2, meta={"scale": 2.0})
@@ -50,7 +50,7 @@ def test_rename_config_mistakes(config, message):
 
 
 def test_arkit_preset_is_the_identity_of_the_51_arkit_names_and_map_overrides_it():
-    from facegraph.plugins.face.blendshapes import NAMES
+    from facegraph.values.arkit import NAMES
 
     arkit = NAMES[1:]                                      # MediaPipe's 52 minus _neutral
     assert len(arkit) == 51 and "tongueOut" not in arkit

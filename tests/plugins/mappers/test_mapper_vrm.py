@@ -7,9 +7,9 @@ import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
-from facegraph.engine.face_values import Expression, FaceExpression
+from facegraph.values.face import Expression, FaceExpression
 from facegraph.engine.testing import TESTING_TYPES, run_graph, run_node, source
-from facegraph.plugins.face.blendshapes import NAMES
+from facegraph.values.arkit import NAMES
 from facegraph.plugins.mappers.vrm import VRM0, VRM1, VrmMapper
 from tests.plugins.mapper_helpers import SPEC_VRM0
 

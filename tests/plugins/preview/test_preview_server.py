@@ -315,7 +315,7 @@ def test_a_packet_with_a_nan_time_gives_the_page_valid_json():
     import math
 
     from facegraph.engine.packet import Packet
-    from facegraph.engine.values import Weights
+    from facegraph.values.weights import Weights
     from facegraph.plugins.preview.sink_preview import PreviewSink
 
     node = object.__new__(PreviewSink)

@@ -157,7 +157,7 @@ def tracker():
 
 
 def test_tracker_finds_the_face_and_reads_jaw_blink_and_smile(ict52, tracker):
-    from facegraph.plugins.face.blendshapes import NAMES
+    from facegraph.values.arkit import NAMES
 
     rig, _ = ict52
     renderer = Renderer.for_rig(rig, 256)

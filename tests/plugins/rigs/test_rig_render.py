@@ -143,7 +143,7 @@ def test_rig_render_of_a_missing_rig(tmp_path, cli):
 
 
 def test_arkit_variant_speaks_mediapipe_names_on_the_same_face(facs50):
-    from facegraph.plugins.face.blendshapes import NAMES
+    from facegraph.values.arkit import NAMES
 
     rig, renderer = facs50
     arkit = load_rig(FACS50.with_name("arkit52.yaml"))

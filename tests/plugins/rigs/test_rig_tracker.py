@@ -15,7 +15,7 @@ FACS50 = Path(__file__).resolve().parents[3] / "graphs" / "rigs" / "facs50" / "r
 @pytest.fixture(scope="module")
 def setup():
     model_ready()
-    from facegraph.plugins.face.blendshapes import NAMES
+    from facegraph.values.arkit import NAMES
     from facegraph.plugins.face.pipeline import FaceLandmarker
 
     rig = load_rig(FACS50)

@@ -14,7 +14,7 @@ import numpy as np
 import onnx
 import pytest
 
-from facegraph.plugins.face.blendshapes import NAMES, SET_NAME
+from facegraph.values.arkit import NAMES, SET_NAME
 from facegraph.plugins.mappers.files import load_onnx_mapper
 from facegraph.plugins.net.maya_port import number
 from facegraph.plugins.rigs.rig import load_rig

@@ -8,9 +8,9 @@ corners sit relative to the lip centre.
 import numpy as np
 
 from facegraph.engine import Field, Schema
-from facegraph.engine.face_values import FaceExpression
+from facegraph.values.face import FaceExpression
 from facegraph.engine.hookspecs import hookimpl
-from facegraph.engine.regressor import FaceInput, Regressor
+from facegraph.plugins.face.regressor import FaceInput, Regressor
 
 NAMES = ("lipGap", "mouthWidth", "cornerLift")
 

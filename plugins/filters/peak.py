@@ -29,7 +29,7 @@ import numpy as np
 from facegraph.engine import ConfigError, Field, Input, Node, NodeError, Output, Schema
 from facegraph.engine.ports import SameAs
 from facegraph.plugins.filters.channels import WEIGHTS_OR_EXPRESSION, Sanitizer, has_face, sanitize
-from facegraph.plugins.filters.easing import EASINGS, ease, scale_value
+from facegraph.values.easing import EASINGS, ease, scale_value
 
 
 def frame_counts(attack: float, hold: float, release: float, fps: float) -> tuple[int, int, int]:

@@ -1,4 +1,4 @@
-"""Value classes carried by packets, and their JSON form."""
+"""Weights: ordered blendshape (or any channel) names with float32 values, the mappers' output."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from facegraph.engine.face_values import Gaze, Pose
+from facegraph.values.face import Gaze, Pose
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,24 +59,3 @@ class Weights:
     def to_json(self) -> dict[str, float]:
         """The JSON form used by sink.jsonl: {name: value}."""
         return self.as_dict()
-
-
-def to_jsonable(value: Any) -> Any:
-    """Turn a packet value into plain JSON types.
-
-    Value classes provide `to_json()`; an image array becomes {"shape": [h, w, c]}
-    (frames are never dumped pixel by pixel); numpy scalars become numbers.
-    """
-    if hasattr(value, "to_json"):
-        return value.to_json()
-    if isinstance(value, np.ndarray):
-        if value.dtype == np.uint8 and value.ndim in (2, 3):
-            return {"shape": list(value.shape)}
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, Mapping):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [to_jsonable(v) for v in value]
-    return value

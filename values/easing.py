@@ -6,10 +6,10 @@ import dataclasses
 
 import numpy as np
 
-from facegraph.engine.face_values import Expression
-from facegraph.engine.values import Weights
+from facegraph.values.face import Expression
+from facegraph.values.weights import Weights
 
-from facegraph.plugins.filters.pose import blend_pose, ease_pose
+from facegraph.values.pose import blend_pose, ease_pose
 
 EASINGS = ("linear", "smoothstep")
 

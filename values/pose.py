@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from facegraph.engine.face_values import Pose
+from facegraph.values.face import Pose
 
 POSE_SIZE = 9
 

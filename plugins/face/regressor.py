@@ -3,10 +3,10 @@
     regressor = BlendshapesRegressor(BlendshapesRegressor.config())   # config: the node's schema
     face = regressor.run(FaceInput(frame, landmarks=points_px))       # -> FaceExpression
 
-It lives in the engine (an extension point, like Node), so the registry imports nothing from
-plugins/. A regressor class declares what it reads (`needs`: landmarks, frame, faces), its coefficient
-set and names, and its config schema; `regressor_node(cls)` makes the graph node
-`regressor.<name>` from it, and `stage1.Stage1` runs the same object on training renders.
+The engine knows regressors only as classes with a `name` and a `node_type()` (engine/registry.py),
+so this base, the face family's public API for third-party stage 1s, lives here. A regressor
+class declares what it reads (`needs`: landmarks, frame, faces), its coefficient set and names,
+and its config schema; `node_type()` (`regressor_node(cls)`) makes the graph node `regressor.<name>`, and `stage1.Stage1` runs the same object on training renders.
 Register a third-party regressor with the `facegraph_regressors` hook: it then appears as a
 node type and as a `rig train --regressor` choice. Modelled on MediaPipe Tasks: options
 (the config), a result per face, and a running mode (IMAGE: every input is an unrelated
@@ -22,9 +22,10 @@ from typing import ClassVar
 import numpy as np
 
 from facegraph.engine.config import Schema
-from facegraph.engine.face_values import Expression, Face, FaceExpression, FaceLandmarks
+from facegraph.values.face import Expression, Face, FaceExpression, FaceLandmarks
 from facegraph.engine.node import Input, Node, Output
-from facegraph.engine.ports import EXPRESSION, FACES, FRAME, LANDMARK_SET, LANDMARKS
+from facegraph.engine.ports import FRAME
+from facegraph.values.ports import EXPRESSION, FACES, LANDMARK_SET, LANDMARKS
 
 NEEDS = ("frame", "landmarks", "faces")
 IMAGE, VIDEO = "image", "video"
@@ -98,6 +99,11 @@ class Regressor:
 
     def close(self) -> None:
         """Release models and listeners."""
+
+    @classmethod
+    def node_type(cls) -> type[Node]:
+        """The graph node `regressor.<name>` of this regressor (what the registry registers)."""
+        return regressor_node(cls)
 
 
 def faces_of(regressor_cls: type[Regressor], packets: dict) -> tuple[list[FaceInput], tuple[int, int] | None]:
