@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from facegraph.plugins.training.mlp import MLPConfig, train
+from facegraph.plugins.training.mlp_fit import MLPConfig, train
 from facegraph.plugins.training.trainer import DataSet, error_report, split
 
 SETTINGS = [  # the paper's rows train as PyTorch does (torch.clamp's exact gradient); the last row is our default

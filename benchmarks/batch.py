@@ -129,7 +129,7 @@ def stop_ray(head: subprocess.Popen, address: str = "") -> None:
 
 def mediapipe(clips: list[Path], cpus: int | None) -> dict:
     from facegraph.engine import models
-    from facegraph.plugins.face.bundle import MODEL_NAME
+    from facegraph.plugins.face.mediapipe.bundle import MODEL_NAME
 
     command = [reference_python(), str(HERE / "mp_batch_worker.py"), str(models.ensure(MODEL_NAME))]
     command += ["--cpus", str(cpus)] if cpus else []

@@ -39,11 +39,11 @@ sys.path.insert(0, str(HERE))
 from _reference import MP_WORKER, reference_python, run_worker, write_raw_frames  # noqa: E402
 
 from facegraph.engine import build_graph, models  # noqa: E402
-from facegraph.plugins.face.bundle import MODEL_NAME  # noqa: E402
+from facegraph.plugins.face.mediapipe.bundle import MODEL_NAME  # noqa: E402
 from facegraph.engine.spec import load_spec  # noqa: E402
 from facegraph.engine.inference import openvino_available  # noqa: E402
 from facegraph.engine.runtime import Runtime  # noqa: E402
-from facegraph.plugins.face import bundle  # noqa: E402
+from facegraph.plugins.face.mediapipe import bundle  # noqa: E402
 from facegraph.plugins.preview.insert import free_udp_port  # noqa: E402
 
 LIVE_GRAPHS = ("webcam_rig_vmc", "webcam_vmc", "webcam_vrm_vmc", "webcam_livelink", "webcam_ifacialmocap")

@@ -29,9 +29,9 @@ import frames as inputs  # noqa: E402
 from _reference import MP_WORKER, reference_python, run_worker  # noqa: E402
 
 from facegraph.engine import models  # noqa: E402
-from facegraph.plugins.face.bundle import MODEL_NAME  # noqa: E402
-from facegraph.plugins.face import bundle  # noqa: E402
-from facegraph.plugins.face.pipeline import FaceLandmarker  # noqa: E402
+from facegraph.plugins.face.mediapipe.bundle import MODEL_NAME  # noqa: E402
+from facegraph.plugins.face.mediapipe import bundle  # noqa: E402
+from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker  # noqa: E402
 
 
 def ours(frames: np.ndarray, video: bool, threads: int, backend: str):

@@ -52,7 +52,7 @@ def main() -> int:
     parser.add_argument("--photo", action="append", default=None)
     parser.add_argument("--smile", default="AU12_L,AU12_R")
     args = parser.parse_args()
-    from facegraph.plugins.mappers.files import load_onnx_mapper
+    from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
     from facegraph.plugins.training.stage1 import Stage1
     from facegraph.plugins.training.trainer import DataOptions, regressor_for
 

@@ -37,7 +37,7 @@ def main() -> int:
     import cv2
     from threadpoolctl import threadpool_limits
 
-    from facegraph.plugins.mappers.files import load_onnx_mapper
+    from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
     from facegraph.plugins.rigs.render import Renderer
     from facegraph.plugins.rigs.rig import load_rig
     from facegraph.plugins.training.sampling import sample_weights

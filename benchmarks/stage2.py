@@ -133,7 +133,7 @@ def performer_sets(rig, args) -> tuple[DataSet, np.ndarray, dict]:
 
 def file_scores(rig, path: str, data: DataSet, person: np.ndarray, count: int) -> dict:
     """A mapper file (its own stage-1 columns: geometry offsets or offsets + appearance) on the performers."""
-    from facegraph.plugins.mappers.files import load_onnx_mapper
+    from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 
     mapper = load_onnx_mapper(path)
     columns = {"facegraph.geometry478": VARIANTS["geometry"], "facegraph.geometry478+appearance": VARIANTS["appearance"]}
@@ -146,7 +146,7 @@ def calibrated_scores(rig, args, data: DataSet, person: np.ndarray) -> dict:
     import onnx
 
     from facegraph.plugins.mappers import adapt, calibration
-    from facegraph.plugins.mappers.files import mapper_from_model
+    from facegraph.plugins.mappers.mapper_files import mapper_from_model
     from facegraph.plugins.mappers.poses import poses_for
     from facegraph.plugins.training.dataset import build_features
     from facegraph.plugins.training.prompted import simulate

@@ -34,8 +34,8 @@ sys.path.insert(0, str(HERE))
 from _reference import (MP_WORKER, peak_rss_mb, read_raw_frames, reference_python, run_worker,  # noqa: E402
                         summary_ms, write_raw_frames)
 
-from facegraph.plugins.face import bundle  # noqa: E402
-from facegraph.plugins.face.mirror import usable_cores  # noqa: E402
+from facegraph.plugins.face.mediapipe import bundle  # noqa: E402
+from facegraph.plugins.face.mediapipe.mirror_pairs import usable_cores  # noqa: E402
 
 WARMUP = 5
 
@@ -44,7 +44,7 @@ def worker(spec_path: str, threads: int, cpus: int | None, backend: str, mirror:
     """Our side, in a fresh process: latency of every frame and peak RSS."""
     if cpus:
         os.sched_setaffinity(0, set(range(cpus)))
-    from facegraph.plugins.face.pipeline import FaceLandmarker
+    from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
 
     spec = json.load(open(spec_path))
     # --mirror: as landmarks.facemesh mirror: true, the flipped reading beside the other when there is a core for it
@@ -121,7 +121,7 @@ def main() -> None:
 
     import frames as inputs
     from facegraph.engine import models
-    from facegraph.plugins.face.bundle import MODEL_NAME
+    from facegraph.plugins.face.mediapipe.bundle import MODEL_NAME
 
     task = str(models.ensure(MODEL_NAME))
     mp_python = reference_python()

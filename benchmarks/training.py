@@ -23,7 +23,7 @@ from pathlib import Path
 from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.rigs.view import sample_views
 from facegraph.plugins.training.dataset import build_features
-from facegraph.plugins.training.mlp import MLPConfig, train
+from facegraph.plugins.training.mlp_fit import MLPConfig, train
 from facegraph.plugins.training.sampling import sample_weights
 from facegraph.plugins.training.stage1 import resolve
 

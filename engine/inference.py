@@ -7,7 +7,7 @@
 Output order is the model's own order (for LiteRT that is the interpreter's output order,
 which is MediaPipe's tensor order; OpenVINO's TFLite reader keeps the same order). OpenVINO
 runs the same .tflite files (read by its TFLite frontend, no conversion) and is the faster
-CPU runtime for some of them (plugins/face/bundle.py PREFERRED_BACKEND). A Model is not re-entrant: LiteRT interpreters share
+CPU runtime for some of them (plugins/face/mediapipe/bundle.py PREFERRED_BACKEND). A Model is not re-entrant: LiteRT interpreters share
 buffers between calls, so use one Model per thread. `threads=0` means the runtime's
 default (all cores). A file the runtime cannot read raises ModelLoadError (a NodeError:
 one line for the user).

@@ -25,7 +25,7 @@ def _model_for_marked_tests(request):
     """A test marked requires_model gets the face model installed first (once; then it is a cache hit)."""
     if request.node.get_closest_marker("requires_model") is not None:
         from facegraph.engine import models
-        from facegraph.plugins.face.bundle import MODEL_NAME
+        from facegraph.plugins.face.mediapipe.bundle import MODEL_NAME
 
         models.ensure(MODEL_NAME)
 

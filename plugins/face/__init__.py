@@ -1,9 +1,9 @@
 """Face tracking and stage-1 regressors: BlazeFace, the 478-point face mesh, blendshapes, head pose.
 
-A numpy + OpenCV + LiteRT re-implementation of MediaPipe's FaceLandmarker task graph
-(the constants and their MediaPipe source files are in each module). The pure helpers
-(anchors, crops, nms, geometry, pose, bundle) know nothing about the engine; the node
-modules (detector_blazeface, landmarks_facemesh, regressor_*) wrap them.
+mediapipe/ is the model library (a re-implementation of MediaPipe's FaceLandmarker task graph,
+knowing nothing of graphs); the node modules here (detector_blazeface, landmarks_facemesh,
+regressor_*) wrap it, with this family's own algorithms beside them (alignment, appearance,
+neutral, still_neutral, track_ids). regressor.py is the public base of stage-1 regressors.
 """
 
 from facegraph.engine.hookspecs import hookimpl
@@ -33,5 +33,5 @@ def facegraph_regressors():
 @hookimpl
 def facegraph_models():
     """MediaPipe's FaceLandmarker bundle, the model an empty `model` setting of a face node means."""
-    from facegraph.plugins.face.bundle import MODEL
+    from facegraph.plugins.face.mediapipe.bundle import MODEL
     return [MODEL]

@@ -9,10 +9,10 @@ from facegraph.values.face import Face, Faces
 from facegraph.engine.ports import FRAME
 from facegraph.values.ports import FACES
 
-from facegraph.plugins.face import bundle
-from facegraph.plugins.face.blazeface import BlazeFace
-from facegraph.plugins.face.common import backend_field, model_field, threads_field
-from facegraph.plugins.face.crops import check_frame
+from facegraph.plugins.face.mediapipe import bundle
+from facegraph.plugins.face.mediapipe.blazeface import BlazeFace
+from facegraph.plugins.face.fields import backend_field, model_field, threads_field
+from facegraph.plugins.face.mediapipe.crops import check_frame
 from facegraph.plugins.face.track_ids import TrackIds
 
 

@@ -35,12 +35,12 @@ from facegraph.values.face import FaceLandmarks, Landmarks
 from facegraph.engine.ports import FRAME
 from facegraph.values.ports import FACES, LANDMARKS
 
-from facegraph.plugins.face import bundle
-from facegraph.plugins.face.blazeface import BlazeFace, Detection
-from facegraph.plugins.face.common import LANDMARK_SET, backend_field, model_field, resolve_running_mode, running_mode_field, threads_field
-from facegraph.plugins.face.crops import check_frame
-from facegraph.plugins.face.facemesh import FaceTracker, load_face_mesh
-from facegraph.plugins.face.mirror import usable_cores
+from facegraph.plugins.face.mediapipe import bundle
+from facegraph.plugins.face.mediapipe.blazeface import BlazeFace, Detection
+from facegraph.plugins.face.fields import LANDMARK_SET, backend_field, model_field, resolve_running_mode, running_mode_field, threads_field
+from facegraph.plugins.face.mediapipe.crops import check_frame
+from facegraph.plugins.face.mediapipe.facemesh import FaceTracker, load_face_mesh
+from facegraph.plugins.face.mediapipe.mirror_pairs import usable_cores
 
 
 class FaceMeshNode(Node):

@@ -17,8 +17,8 @@ from collections import deque
 
 import numpy as np
 
-from facegraph.plugins.face import bundle
-from facegraph.plugins.face.geometry import parse_canonical_face
+from facegraph.plugins.face.mediapipe import bundle
+from facegraph.plugins.face.mediapipe.canonical_face import parse_canonical_face
 
 # eye contours (MediaPipe indices); iris centre 468 belongs to the subject's right eye (33..133)
 RIGHT_EYE = (33, 246, 161, 160, 159, 158, 157, 173, 133, 7, 163, 144, 145, 153, 154, 155)

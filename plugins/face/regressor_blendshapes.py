@@ -7,12 +7,12 @@ import numpy as np
 from facegraph.engine import Field, Schema
 from facegraph.values.face import FaceExpression, Pose
 
-from facegraph.plugins.face import bundle
-from facegraph.plugins.face.blendshapes import Blendshapes
+from facegraph.plugins.face.mediapipe import bundle
+from facegraph.plugins.face.mediapipe.blendshapes import Blendshapes
 from facegraph.values.arkit import NAMES, SET_NAME
-from facegraph.plugins.face.common import backend_field, model_field, threads_field
-from facegraph.plugins.face.geometry import parse_canonical_face
-from facegraph.plugins.face.pose import PoseSolver, euler_degrees
+from facegraph.plugins.face.fields import backend_field, model_field, threads_field
+from facegraph.plugins.face.mediapipe.canonical_face import parse_canonical_face
+from facegraph.plugins.face.mediapipe.geometry_pipeline import PoseSolver, euler_degrees
 from facegraph.plugins.face.regressor import VIDEO, FaceInput, Regressor
 
 

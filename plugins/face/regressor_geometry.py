@@ -33,12 +33,12 @@ import numpy as np
 from facegraph.engine import ConfigError, Field, NodeError, Schema
 from facegraph.values.face import FaceExpression
 from facegraph.plugins.calibration import store as store
-from facegraph.plugins.face import bundle
+from facegraph.plugins.face.mediapipe import bundle
 from facegraph.plugins.face.alignment import POINTS, CanonicalFrame, check_points
 from facegraph.values.arkit import NAMES as SCORE_NAMES
-from facegraph.plugins.face.blendshapes import Blendshapes
+from facegraph.plugins.face.mediapipe.blendshapes import Blendshapes
 from facegraph.plugins.face.regressor_blendshapes import HeadPose
-from facegraph.plugins.face.common import backend_field, model_field, threads_field
+from facegraph.plugins.face.fields import backend_field, model_field, threads_field
 from facegraph.plugins.face.neutral import NeutralEstimate, generic_neutral
 from facegraph.plugins.face.regressor import VIDEO, FaceInput, Regressor
 
@@ -326,9 +326,9 @@ def neutral_readings(path: str, model: str = "") -> tuple[np.ndarray, np.ndarray
     unreadable or faceless."""
     from facegraph.plugins.sources.image import read_image
 
-    from facegraph.plugins.face import mirror as pairing
-    from facegraph.plugins.face.facemesh import FaceMesh
-    from facegraph.plugins.face.pipeline import FaceLandmarker
+    from facegraph.plugins.face.mediapipe import mirror_pairs as pairing
+    from facegraph.plugins.face.mediapipe.facemesh import FaceMesh
+    from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
 
     image = read_image(path) if path else None
     if image is None:

@@ -24,8 +24,8 @@ from facegraph.engine import ConfigError, Field, NodeError, Schema
 from facegraph.values.face import FaceExpression, Pose
 from facegraph.engine.inference import load_model
 
-from facegraph.plugins.face.common import check_onnx_model, threads_field
-from facegraph.plugins.face.crops import check_frame
+from facegraph.plugins.face.fields import check_onnx_model, threads_field
+from facegraph.plugins.face.mediapipe.crops import check_frame
 from facegraph.plugins.face.regressor import VIDEO, FaceInput, Regressor
 
 SET_NAME = "tddfa.exp10"

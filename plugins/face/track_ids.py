@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from facegraph.plugins.face.nms import iou_matrix
+from facegraph.plugins.face.mediapipe.nms import iou_matrix
 
 
 class TrackIds:

@@ -22,7 +22,7 @@ from facegraph.engine.files import MB, read_text_limited
 from facegraph.plugins.calibration.store import CalibrationFileError, calibrations_dir, check_name, write_atomic
 
 from facegraph.plugins.mappers.adapt import Adaptation, TrainedSolve, calibrated_constants
-from facegraph.plugins.mappers.files import MapperFile, MapperFileError, embed_external_data, initializers, mapper_from_model, read_onnx
+from facegraph.plugins.mappers.mapper_files import MapperFile, MapperFileError, embed_external_data, initializers, mapper_from_model, read_onnx
 
 FORMAT = "facegraph.mapper-calibration"
 VERSION = 1

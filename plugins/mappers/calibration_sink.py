@@ -22,7 +22,7 @@ from facegraph.values.ports import EXPRESSION
 from facegraph.plugins.calibration import store as store
 from facegraph.plugins.mappers import adapt, calibration
 from facegraph.plugins.mappers.base import FACE_FIELD, column_index, pick_face
-from facegraph.plugins.mappers.files import MapperFileError
+from facegraph.plugins.mappers.mapper_files import MapperFileError
 from facegraph.plugins.mappers.poses import Pose, poses_for
 from facegraph.plugins.mappers.routine import Routine
 

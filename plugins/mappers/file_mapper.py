@@ -23,7 +23,7 @@ from facegraph.values.ports import EXPRESSION
 
 from facegraph.plugins.mappers.base import Mapper, column_index
 from facegraph.plugins.mappers.control import ControlServer
-from facegraph.plugins.mappers.files import MapperFile, MapperFileError
+from facegraph.plugins.mappers.mapper_files import MapperFile, MapperFileError
 
 log = logging.getLogger("facegraph")
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from facegraph.engine import Field, Schema
 
 from facegraph.plugins.mappers.file_mapper import CONTROL_SCHEMA, FileMapper
-from facegraph.plugins.mappers.files import cached, load_linear
+from facegraph.plugins.mappers.mapper_files import cached, load_linear
 
 
 class LinearMapper(FileMapper):

@@ -9,7 +9,7 @@ from facegraph.engine import Field, Schema
 from facegraph.plugins.calibration.store import check_name
 
 from facegraph.plugins.mappers.file_mapper import CONTROL_SCHEMA, FileMapper
-from facegraph.plugins.mappers.files import MapperFile, MapperFileError, cached, load_onnx_mapper
+from facegraph.plugins.mappers.mapper_files import MapperFile, MapperFileError, cached, load_onnx_mapper
 
 log = logging.getLogger("facegraph")
 
@@ -18,7 +18,7 @@ class MlpMapper(FileMapper):
     """Maps stage-1 coefficients to a rig's weights with a trained ONNX network (the paper's stage 2).
 
     The file's metadata names the input coefficients, their regressor and the rig's shapes
-    (see plugins/mappers/files.py); the input port only accepts that regressor's Expression.
+    (see plugins/mappers/mapper_files.py); the input port only accepts that regressor's Expression.
     Coefficients are matched by name, so their order may differ from the training order.
     """
 

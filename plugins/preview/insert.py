@@ -88,7 +88,7 @@ def _fits(name: str, model: str, folder: str) -> bool:
     """Whether performer `name` has a saved calibration of this mapper file (said in the log either way)."""
     from facegraph.plugins.calibration.store import CalibrationFileError, calibrations_dir
     from facegraph.plugins.mappers import calibration
-    from facegraph.plugins.mappers.files import MapperFileError
+    from facegraph.plugins.mappers.mapper_files import MapperFileError
 
     try:
         proto, digest = calibration.read_model(model)

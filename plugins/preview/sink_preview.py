@@ -125,7 +125,7 @@ class PreviewSink(Sink):
             raise ConfigError("calibration_model", "the calibration routine needs the mapper file it calibrates")
         if config.calibration_model:   # read now (bounded): a bad file is a start-up line, not a failed button
             from facegraph.plugins.mappers.calibration import read_model
-            from facegraph.plugins.mappers.files import MapperFileError
+            from facegraph.plugins.mappers.mapper_files import MapperFileError
 
             try:
                 read_model(config.calibration_model)
@@ -333,7 +333,7 @@ class PreviewSink(Sink):
     def _calibrate(self, action) -> dict:
         """Start or cancel the calibration routine (plugins/mappers/routine.py) on the expression input."""
         from facegraph.plugins.mappers.calibration_sink import CalibrationSession
-        from facegraph.plugins.mappers.files import MapperFileError
+        from facegraph.plugins.mappers.mapper_files import MapperFileError
 
         cfg = self.config
         if action not in ("start", "cancel"):

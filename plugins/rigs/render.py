@@ -11,7 +11,7 @@ get image positions of deformed vertices without rendering.
 
 Rendering runs in raster.py (numba-compiled loops: z-buffer, Gouraud shading, vertex normals);
 `visible_fragments` below is the vectorised numpy rasteriser it replaced, kept as the reference
-the tests and benchmarks/rig.py compare it with (each front-facing triangle's bounding-box pixels
+the tests and benchmarks/rig_speed.py compare it with (each front-facing triangle's bounding-box pixels
 tested with barycentric edge functions, the nearest fragment per pixel winning through
 `np.maximum.at`). Pixel centres are at +0.5. Same weights always give identical pixels (one
 thread, no randomness, no platform GPU).

@@ -256,8 +256,7 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
     found = np.zeros(n, bool)
     report = progress or (lambda done: None)
     if route == "builtin" and (engine == "ray" or (workers > 1 and n > CHUNK)):
-        from facegraph.plugins.face import bundle
-
+        from facegraph.plugins.face.mediapipe import bundle
         bundle.member(model, bundle.LANDMARKS)  # install / check the model here: one clear line, not a worker traceback
         rig.geometry()                           # the same for a broken geometry file
     if route == "builtin" and engine == "ray":

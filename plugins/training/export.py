@@ -11,7 +11,7 @@ import onnx
 from onnx import TensorProto, helper, numpy_helper
 
 from facegraph.plugins.training.blend_solve import BlendSolve
-from facegraph.plugins.training.mlp import LEAKY_SLOPE, MLP
+from facegraph.plugins.training.mlp_fit import LEAKY_SLOPE, MLP
 
 OPSET = 17
 

@@ -95,7 +95,7 @@ class RenderActor:
 def _model_bytes(model: str):
     """(None, {store name: bytes}) for model '', or ((name, bytes) of the user's .task, {})."""
     from facegraph.engine import models
-    from facegraph.plugins.face.bundle import MODEL_NAME
+    from facegraph.plugins.face.mediapipe.bundle import MODEL_NAME
 
     if model:
         return _file_bytes(model, "face model bundle"), {}

@@ -70,7 +70,7 @@ class Stage1:
     """The frozen stage 1 on one thread: the face mesh in image mode, then the chosen regressor."""
 
     def __init__(self, info: Stage1Info, model: str = "", mirror: bool = False):
-        from facegraph.plugins.face.pipeline import FaceLandmarker
+        from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
         from facegraph.plugins.face.regressor import IMAGE
 
         cls = info.regressor_class()

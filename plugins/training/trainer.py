@@ -26,8 +26,8 @@ from facegraph.engine.errors import FacegraphError
 from facegraph.plugins.training.blend_solve import BlendSolve
 from facegraph.plugins.training.dataset import build_features
 from facegraph.plugins.training.export import save_mapper
-from facegraph.plugins.training.mlp import MLPConfig, TrainResult, train
-from facegraph.plugins.training.progress import Progress
+from facegraph.plugins.training.mlp_fit import MLPConfig, TrainResult, train
+from facegraph.plugins.training.step_progress import Progress
 from facegraph.plugins.training.report_picture import write_picture
 from facegraph.plugins.training.views_report import condition_report, view_table
 from facegraph.plugins.rigs.view import sample_views
@@ -448,7 +448,7 @@ def train_rig(rig, options: TrainOptions) -> dict:
 def evaluate(rig, mapper_path: str, options: EvalOptions) -> dict:
     """MAE of a mapper file on fresh samples rendered and read by stage 1 (`rig eval`)."""
     from facegraph.plugins.mappers.base import column_index
-    from facegraph.plugins.mappers.files import MapperFileError, load_onnx_mapper
+    from facegraph.plugins.mappers.mapper_files import MapperFileError, load_onnx_mapper
 
     try:
         mapper = load_onnx_mapper(mapper_path)

@@ -7,7 +7,7 @@ import subprocess
 import pytest
 
 from facegraph.engine import models
-from facegraph.plugins.face.bundle import MODEL_NAME
+from facegraph.plugins.face.mediapipe.bundle import MODEL_NAME
 from facegraph.engine.ports import port_type_named
 from facegraph.engine.registry import BUILTIN_PLUGINS, PluginError, load_registry
 from tests.conftest import REPO, run_facegraph

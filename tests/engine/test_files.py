@@ -49,7 +49,7 @@ def test_a_fifo_is_refused_without_blocking(tmp_path):
 def test_every_loader_refuses_dev_zero_in_one_line(kind, tmp_path):
     from facegraph.engine.spec import load_spec
     from facegraph.plugins.calibration import store as calibration_store
-    from facegraph.plugins.mappers.files import MapperFileError, load_linear, load_onnx_mapper
+    from facegraph.plugins.mappers.mapper_files import MapperFileError, load_linear, load_onnx_mapper
     from facegraph.plugins.rigs.rig import load_rig
 
     zero = "/dev/zero"

@@ -41,8 +41,7 @@ def test_onnx_from_bytes_and_threads_zero(tmp_path):
 
 @pytest.mark.requires_model
 def test_litert_model_from_the_store():
-    from facegraph.plugins.face import bundle
-
+    from facegraph.plugins.face.mediapipe import bundle
     content = bundle.member("", bundle.DETECTOR)
     model = load_model(content, threads=1)  # 'TFL3' identifier -> LiteRT
     assert type(model).__name__ == "LiteRtModel"
@@ -75,8 +74,7 @@ def test_shape_matches():
 @needs_openvino
 def test_openvino_runs_the_landmark_model_like_litert():
     """Same .tflite on both runtimes: same shapes, same output order, numbers equal to ~1e-3 px."""
-    from facegraph.plugins.face import bundle
-
+    from facegraph.plugins.face.mediapipe import bundle
     content = bundle.member("", bundle.LANDMARKS)
     lite, vino = load_model(content, 1, "litert"), load_model(content, 1, "openvino")
     assert type(vino).__name__ == "OpenVinoModel"
@@ -90,8 +88,7 @@ def test_openvino_runs_the_landmark_model_like_litert():
 @pytest.mark.requires_model
 @needs_openvino
 def test_openvino_converts_inputs_it_must_copy_and_keeps_them_alive():
-    from facegraph.plugins.face import bundle
-
+    from facegraph.plugins.face.mediapipe import bundle
     content = bundle.member("", bundle.BLENDSHAPES)
     lite, vino = load_model(content, 1, "litert"), load_model(content, 1, "openvino")
     points = np.random.default_rng(1).random((1, 146, 4)) * 200        # float64
@@ -124,8 +121,7 @@ def test_openvino_asked_for_without_the_package_is_one_line(tmp_path, monkeypatc
 def test_auto_without_openvino_loads_litert_quietly(monkeypatch, caplog):
     import sys
 
-    from facegraph.plugins.face import bundle
-
+    from facegraph.plugins.face.mediapipe import bundle
     monkeypatch.setitem(sys.modules, "openvino", None)          # as after `pip install facegraph`
     model = bundle.load("", bundle.LANDMARKS, 1)                # auto
     assert type(model).__name__ == "LiteRtModel" and caplog.text == ""
@@ -134,8 +130,7 @@ def test_auto_without_openvino_loads_litert_quietly(monkeypatch, caplog):
 
 
 def test_auto_backend_picks_openvino_for_landmarks_only_when_installed(monkeypatch):
-    from facegraph.plugins.face import bundle
-
+    from facegraph.plugins.face.mediapipe import bundle
     monkeypatch.setattr(bundle, "openvino_available", lambda: True)
     assert bundle.backend_for(bundle.LANDMARKS) == "openvino"
     assert bundle.backend_for(bundle.BLENDSHAPES) == bundle.backend_for(bundle.DETECTOR) == "litert"
@@ -147,9 +142,7 @@ def test_auto_backend_picks_openvino_for_landmarks_only_when_installed(monkeypat
 @pytest.mark.requires_model
 def test_auto_backend_falls_back_to_litert_when_openvino_fails(monkeypatch, caplog):
     from facegraph.engine import inference
-    from facegraph.plugins.face import bundle
-
-
+    from facegraph.plugins.face.mediapipe import bundle
     def broken(*args, **kwargs):
         raise ModelLoadError("face_landmarks_detector.tflite: OpenVINO cannot compile it: no CPU plugin")
 

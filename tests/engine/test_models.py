@@ -9,7 +9,7 @@ import zipfile
 import pytest
 
 from facegraph.engine import models
-from facegraph.plugins.face.bundle import MODEL_NAME
+from facegraph.plugins.face.mediapipe.bundle import MODEL_NAME
 from facegraph.engine.models import ModelError, ModelSpec
 
 PAYLOAD = b"not really a model, but bytes with a known checksum"

@@ -21,7 +21,7 @@ PORTRAIT = REPO / "graphs" / "media" / "astronaut.jpg"
 @functools.cache
 def model_ready() -> Path:
     from facegraph.engine import models
-    from facegraph.plugins.face.bundle import MODEL_NAME
+    from facegraph.plugins.face.mediapipe.bundle import MODEL_NAME
 
     return models.ensure(MODEL_NAME)
 

@@ -50,8 +50,8 @@ SIGN = {"L": 1.0, "R": -1.0}
 
 def canonical_mesh(task: str | None) -> tuple[np.ndarray, np.ndarray]:
     """The canonical face (468 x 3 cm, 898 triangles) from the MediaPipe bundle's geometry metadata."""
-    from facegraph.plugins.face import bundle
-    from facegraph.plugins.face.geometry import parse_canonical_face
+    from facegraph.plugins.face.mediapipe import bundle
+    from facegraph.plugins.face.mediapipe.canonical_face import parse_canonical_face
 
     face = parse_canonical_face(bundle.member(task or "", bundle.GEOMETRY))
     return face.vertices.astype(np.float64), face.triangles.astype(np.int64)

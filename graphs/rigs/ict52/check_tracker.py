@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from facegraph.values.arkit import NAMES
-    from facegraph.plugins.face.pipeline import FaceLandmarker
+    from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
 
     rig = load_rig(args.rig)
     renderer = Renderer.for_rig(rig, args.size)

@@ -8,9 +8,7 @@ import zipfile
 import pytest
 
 from facegraph.engine.errors import NodeError
-from facegraph.plugins.face import bundle
-
-
+from facegraph.plugins.face.mediapipe import bundle
 def test_a_bundle_that_inflates_past_the_limit_is_one_line(tmp_path):
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:

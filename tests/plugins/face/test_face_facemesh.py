@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from facegraph.values.face import Landmarks
-from facegraph.plugins.face import bundle
-from facegraph.plugins.face.blazeface import BlazeFace
-from facegraph.plugins.face.facemesh import FaceMesh, FaceTracker
+from facegraph.plugins.face.mediapipe import bundle
+from facegraph.plugins.face.mediapipe.blazeface import BlazeFace
+from facegraph.plugins.face.mediapipe.facemesh import FaceMesh, FaceTracker
 from facegraph.engine.testing import run_graph, source, stamped
 from tests.plugins.face_support import (inter_ocular, model_ready, on_canvas, portrait,
                                         two_faces)

@@ -8,7 +8,8 @@ import struct
 import numpy as np
 import pytest
 
-from facegraph.plugins.face import anchors, crops, geometry, nms, pose
+from facegraph.plugins.face.mediapipe import anchors, crops, nms
+from facegraph.plugins.face.mediapipe import canonical_face as geometry, geometry_pipeline as pose
 from facegraph.plugins.face.track_ids import TrackIds
 
 
@@ -149,8 +150,7 @@ def test_geometry_reader_accepts_packed_and_unpacked_fields():
 
 @pytest.mark.requires_model
 def test_canonical_face_from_the_bundle():
-    from facegraph.plugins.face import bundle
-
+    from facegraph.plugins.face.mediapipe import bundle
     face = geometry.parse_canonical_face(bundle.member("", bundle.GEOMETRY))
     assert face.vertices.shape == (468, 3) and face.triangles.shape == (898, 3)
     assert np.count_nonzero(face.weights) == 33
@@ -181,7 +181,7 @@ def test_track_ids_follow_boxes_and_are_never_reused():
 
 
 def test_one_euro_passes_the_first_value_and_follows_a_step_partially():
-    from facegraph.plugins.face.smoothing import OneEuro
+    from facegraph.plugins.face.mediapipe.landmark_smoothing import OneEuro
 
     f = OneEuro()
     np.testing.assert_array_equal(f(0.0, np.array([1.0, 2.0])), [1.0, 2.0])

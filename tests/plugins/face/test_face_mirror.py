@@ -9,10 +9,10 @@ import pytest
 
 from facegraph.values.face import Expression, FaceExpression, FaceLandmarks, Landmarks
 from facegraph.engine.testing import run_graph, run_node, source
-from facegraph.plugins.face import bundle
-from facegraph.plugins.face.crops import NormRect
-from facegraph.plugins.face.facemesh import FaceMesh
-from facegraph.plugins.face.mirror import mirror_index
+from facegraph.plugins.face.mediapipe import bundle
+from facegraph.plugins.face.mediapipe.crops import NormRect
+from facegraph.plugins.face.mediapipe.facemesh import FaceMesh
+from facegraph.plugins.face.mediapipe.mirror_pairs import mirror_index
 from facegraph.plugins.face.regressor_geometry import SET_NAME
 from facegraph.plugins.wire import WireError, decode_payload, encode_payload
 from tests.plugins.face_support import model_ready, portrait
@@ -36,8 +36,8 @@ def test_the_pairing_swaps_left_and_right_and_keeps_the_midline():
 def test_the_pairing_is_how_the_model_reads_a_mirrored_face():
     """The model's reading of the mirrored portrait, flipped back with the pairing, lands on its reading of the
     portrait; the same without renaming the points, or with the irises paired in order, does not."""
-    from facegraph.plugins.face.blazeface import BlazeFace
-    from facegraph.plugins.face.crops import detection_roi
+    from facegraph.plugins.face.mediapipe.blazeface import BlazeFace
+    from facegraph.plugins.face.mediapipe.crops import detection_roi
 
     image = np.ascontiguousarray(portrait())
     flipped = np.ascontiguousarray(image[:, ::-1])
@@ -102,7 +102,7 @@ def test_both_readings_in_one_batch_beside_or_in_turn_are_the_same_reading():
 
 
 def test_the_node_reads_both_in_one_batch_on_litert_and_beside_on_openvino():
-    from facegraph.plugins.face.facemesh import load_face_mesh
+    from facegraph.plugins.face.mediapipe.facemesh import load_face_mesh
 
     litert = load_face_mesh("", 1, "litert", mirror=True, beside=True)
     assert litert.paired_model is not None and litert.flipped_model is None
@@ -200,7 +200,7 @@ def test_a_mapper_trained_on_mirrored_readings_warns_once_when_fed_plain_ones(ca
 
 
 def test_a_bundle_without_a_mirror_pairing_is_a_one_line_start_error(monkeypatch):
-    import facegraph.plugins.face.mirror as pairing
+    import facegraph.plugins.face.mediapipe.mirror_pairs as pairing
 
     def asymmetric(model=""):
         raise ValueError("the canonical face's mirror pairing is not one-to-one")
@@ -222,7 +222,7 @@ def test_the_node_reads_as_the_library_does_with_the_flipped_reading_beside_or_i
     """With a second core the flipped reading runs on its own thread; the landmarks are the same."""
     import facegraph.plugins.face.landmarks_facemesh as node_module
     from facegraph.engine.testing import open_node
-    from facegraph.plugins.face.pipeline import FaceLandmarker
+    from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
 
     monkeypatch.setattr(node_module, "usable_cores", lambda: cores)
     node, _ = open_node(node_module.FaceMeshNode, {"mirror": True, "running_mode": "image"})

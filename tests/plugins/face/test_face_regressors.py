@@ -17,7 +17,7 @@ import pytest
 from facegraph.engine import build_graph
 from facegraph.engine.errors import FacegraphError
 from facegraph.plugins.face import regressor_deep3d as deep3d, regressor_tddfa as tddfa
-from facegraph.plugins.face.pipeline import FaceLandmarker
+from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
 from facegraph.engine.testing import run_graph, source, stamped
 from tests.plugins.face_support import model_ready, on_canvas, portrait
 from tests.plugins.face_support import stand_in

@@ -215,7 +215,7 @@ def test_capture_needs_a_name_and_the_neutral_image_must_exist(tmp_path):
 def test_a_generic_neutral_reads_a_face_as_a_face():
     """The canonical face in landmark axes: a real face's landmarks fit it closely (identity aside)."""
     from facegraph.plugins.face.neutral import generic_neutral
-    from facegraph.plugins.face.pipeline import FaceLandmarker
+    from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
 
     image = portrait()
     faces = FaceLandmarker(tracking=False, blendshapes=False, pose=False).process(image)
@@ -232,7 +232,7 @@ def test_a_generic_neutral_reads_a_face_as_a_face():
 def test_a_mapper_of_another_stage1_is_refused_after_the_geometric_one(tmp_path, renders):
     from facegraph.values.arkit import NAMES, SET_NAME as SCORES
     from facegraph.plugins.training.export import save_mlp
-    from facegraph.plugins.training.mlp import MLP, MLPConfig
+    from facegraph.plugins.training.mlp_fit import MLP, MLPConfig
 
     path = tmp_path / "scores_mapper.onnx"
     save_mlp(MLP.initialise(52, 2, MLPConfig(hidden=4)), path, NAMES, ("a", "b"),
@@ -246,7 +246,7 @@ def test_a_mapper_of_another_stage1_is_refused_after_the_geometric_one(tmp_path,
 @pytest.mark.requires_model
 def test_the_python_api_runs_the_same_regressor_object_as_the_node(renders):
     """FaceLandmarker(regressor=...) gives what regressor.geometry gives in a graph on the same still."""
-    from facegraph.plugins.face.pipeline import FaceLandmarker
+    from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
 
     config = {"neutral_image": str(renders / "0.png"), "pose": False}
     regressor = GeometryRegressor(GeometryRegressor.config(**config), "image")

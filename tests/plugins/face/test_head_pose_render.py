@@ -32,7 +32,7 @@ def expressions():
     model_ready()
     from facegraph.values.arkit import NAMES
     from facegraph.plugins.face.regressor_blendshapes import pose_from_matrix
-    from facegraph.plugins.face.pipeline import FaceLandmarker
+    from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
 
     rig = load_rig(FACS50)
     renderer = Renderer.for_rig(rig, 256)
@@ -79,7 +79,7 @@ def test_gaze_from_iris_offsets_agrees_with_the_eye_look_scores_on_a_rig_looking
     from facegraph.values.face import FaceLandmarks
     from facegraph.values.arkit import NAMES
     from facegraph.plugins.face.regressor_geometry import GeometryRegressor
-    from facegraph.plugins.face.pipeline import FaceLandmarker
+    from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
     from facegraph.plugins.face.regressor import FaceInput
     from facegraph.plugins.mappers.gaze import GazeReader
 
@@ -105,9 +105,9 @@ def test_gaze_from_iris_offsets_agrees_with_the_eye_look_scores_on_a_rig_looking
 
 @pytest.mark.requires_model
 def test_the_face_radius_constant_is_the_canonical_faces():
-    from facegraph.plugins.face import bundle
+    from facegraph.plugins.face.mediapipe import bundle
     from facegraph.plugins.face.alignment import STABLE_POINTS
-    from facegraph.plugins.face.geometry import parse_canonical_face
+    from facegraph.plugins.face.mediapipe.canonical_face import parse_canonical_face
     from facegraph.plugins.mappers.gaze import FACE_RADIUS_CM
 
     points = np.asarray(parse_canonical_face(bundle.member("", bundle.GEOMETRY)).vertices)[list(STABLE_POINTS)]

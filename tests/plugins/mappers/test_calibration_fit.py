@@ -11,7 +11,7 @@ import pytest
 from facegraph.engine.errors import ConfigError
 from facegraph.engine.testing import run_node
 from facegraph.plugins.mappers import adapt, calibration
-from facegraph.plugins.mappers.files import MapperFileError, load_onnx_mapper, mapper_from_model
+from facegraph.plugins.mappers.mapper_files import MapperFileError, load_onnx_mapper, mapper_from_model
 from facegraph.plugins.mappers.mlp import MlpMapper
 from facegraph.plugins.training.trainer import error_report
 from tests.plugins.mapper_helpers import expression

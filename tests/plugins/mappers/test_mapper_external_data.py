@@ -8,7 +8,7 @@ import numpy as np
 import onnx
 import pytest
 
-from facegraph.plugins.mappers.files import MapperFileError, load_onnx_mapper
+from facegraph.plugins.mappers.mapper_files import MapperFileError, load_onnx_mapper
 from tests.plugins.mapper_helpers import random_mlp, reference
 
 

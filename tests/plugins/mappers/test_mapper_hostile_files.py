@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from onnx import TensorProto, helper, numpy_helper
 
-from facegraph.plugins.mappers.files import MAX_MAPPER_BYTES, MapperFileError, load_linear, load_onnx_mapper
+from facegraph.plugins.mappers.mapper_files import MAX_MAPPER_BYTES, MapperFileError, load_linear, load_onnx_mapper
 
 
 def _save(path, nodes, inits, n_in=2, n_out=2, metadata=None):

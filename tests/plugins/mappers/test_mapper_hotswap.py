@@ -15,7 +15,7 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 from facegraph.engine import build_graph
 from facegraph.engine.errors import FacegraphError
 from facegraph.engine.testing import TESTING_TYPES, source
-from facegraph.plugins.mappers.files import load_onnx_mapper
+from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 from tests.plugins.mapper_helpers import COEFFS, expression, random_mlp
 
 

@@ -9,7 +9,7 @@ import pytest
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError, GraphErrors
 from facegraph.engine.testing import TESTING_TYPES, run_node, source
-from facegraph.plugins.mappers.files import load_onnx_mapper
+from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 from facegraph.plugins.mappers.mlp import MlpMapper
 from tests.plugins.mapper_helpers import COEFFS, RIG, expression, random_mlp, reference
 
@@ -147,7 +147,7 @@ def test_corrupt_or_missing_file(tmp_path):
 
 def test_trainer_export_satisfies_the_mapper_contract(tmp_path):
     export = pytest.importorskip("facegraph.plugins.training.export")
-    from facegraph.plugins.training.mlp import MLP
+    from facegraph.plugins.training.mlp_fit import MLP
 
     rng = np.random.default_rng(0)
     mlp = MLP(rng.normal(0, 0.3, (8, 16)).astype(np.float32), np.zeros(16, np.float32),

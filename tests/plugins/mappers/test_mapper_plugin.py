@@ -107,7 +107,7 @@ def test_a_third_party_regressor_is_a_node_and_a_training_stage1(installed, tmp_
     done = run_facegraph("rig", "train", str(FACS50), "--regressor", "mouth_ratios", "--samples", "60",
                          "--workers", "1", "--epochs", "5", "--no-augment", "--out", str(out), "--quiet", env=env)
     assert done.returncode == 0, done.stderr
-    from facegraph.plugins.mappers.files import load_onnx_mapper
+    from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 
     mapper = load_onnx_mapper(str(out))
     assert mapper.regressor == "example.mouth3" and tuple(mapper.input_names) == info.names

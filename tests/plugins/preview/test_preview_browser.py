@@ -310,7 +310,7 @@ def test_the_calibration_routine_prompts_repeats_a_faceless_pose_and_calibrates_
     """The page's routine, end to end: a performer (the test, reading the page's prompts) holds a neutral,
     shows no face for the smile's first hold (it is asked again), then each pose; the saved calibration
     is applied to the running mapper, whose output for the same frames changes."""
-    from facegraph.plugins.mappers.files import load_onnx_mapper
+    from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 
     model = str(REPO / "graphs/rigs/facs50/mapper.onnx")
     graph = {"version": 1, "mode": "live", "nodes": [

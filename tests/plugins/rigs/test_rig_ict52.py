@@ -151,7 +151,7 @@ def test_renders_fill_the_frame_with_the_face_and_have_no_holes(ict52):
 @pytest.fixture(scope="module")
 def tracker():
     model_ready()
-    from facegraph.plugins.face.pipeline import FaceLandmarker
+    from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
 
     return FaceLandmarker(threads=1, tracking=False, pose=False)
 

@@ -16,7 +16,7 @@ FACS50 = Path(__file__).resolve().parents[3] / "graphs" / "rigs" / "facs50" / "r
 def setup():
     model_ready()
     from facegraph.values.arkit import NAMES
-    from facegraph.plugins.face.pipeline import FaceLandmarker
+    from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
 
     rig = load_rig(FACS50)
     tracker = FaceLandmarker(threads=1, tracking=False, pose=False)

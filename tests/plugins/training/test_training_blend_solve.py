@@ -4,10 +4,10 @@ import numpy as np
 import onnx
 import pytest
 
-from facegraph.plugins.mappers.files import load_onnx_mapper
+from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 from facegraph.plugins.training.blend_solve import BlendSolve
 from facegraph.plugins.training.export import save_mapper
-from facegraph.plugins.training.mlp import MLP, MLPConfig
+from facegraph.plugins.training.mlp_fit import MLP, MLPConfig
 
 
 def linear_rig_data(n, shapes=8, inputs=60, noise=0.01, seed=0):

@@ -95,7 +95,7 @@ def test_the_committed_mapper_fits_the_committed_rig():
 
     from facegraph.plugins.face.regressor_appearance import LOOK_NAMES, SET_NAME
     from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES
-    from facegraph.plugins.mappers.files import load_onnx_mapper
+    from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 
     folder = RIG.parent
     mapper = load_onnx_mapper(folder / "mapper.onnx")

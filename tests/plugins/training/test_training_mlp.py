@@ -7,7 +7,7 @@ import onnxruntime as ort
 import pytest
 
 from facegraph.plugins.training.export import save_mlp
-from facegraph.plugins.training.mlp import MLP, MLPConfig, _gradients, train
+from facegraph.plugins.training.mlp_fit import MLP, MLPConfig, _gradients, train
 from facegraph.plugins.rigs.rig import ExclusionRule
 from facegraph.plugins.training.sampling import sample_weights
 
@@ -76,7 +76,7 @@ def test_sampling_rejects_rules_naming_unknown_shapes():
 
 
 def test_straight_through_clamp_gradient_revives_an_output_stuck_below_zero():
-    from facegraph.plugins.training.mlp import _gradients
+    from facegraph.plugins.training.mlp_fit import _gradients
 
     model = MLP.initialise(2, 1, MLPConfig(hidden=3, seed=0))
     model.b2[:] = -5.0                                   # raw output far below 0: clamped to 0

@@ -15,14 +15,14 @@ import onnx
 import pytest
 
 from facegraph.values.arkit import NAMES, SET_NAME
-from facegraph.plugins.mappers.files import load_onnx_mapper
+from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 from facegraph.plugins.net.maya_port import number
 from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.training.dataset import build_features, landmark_pixels
-from facegraph.plugins.training.progress import Progress
+from facegraph.plugins.training.step_progress import Progress
 from facegraph.plugins.training.stage1 import Stage1, resolve
 from facegraph.plugins.training.trainer import DataOptions, DataSet, make_dataset
-from tests.fakes.maya_render import rendering_maya_server
+from tests.fakes.rendering_maya import rendering_maya_server
 from tests.plugins.face_support import model_ready
 from tests.support import FACS50, REPO, facs50_geometry
 

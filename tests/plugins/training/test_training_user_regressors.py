@@ -15,7 +15,7 @@ import pytest
 from facegraph.engine import build_graph
 from facegraph.engine.errors import FacegraphError, GraphError
 from facegraph.plugins.face import regressor_deep3d as deep3d, regressor_tddfa as tddfa
-from facegraph.plugins.mappers.files import load_onnx_mapper
+from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.training.stage1 import Stage1, resolve

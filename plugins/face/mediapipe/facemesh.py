@@ -21,12 +21,12 @@ import numpy as np
 
 from facegraph.engine.inference import Model
 
-from facegraph.plugins.face import bundle
-from facegraph.plugins.face import mirror as pairing
-from facegraph.plugins.face.blazeface import Detection
-from facegraph.plugins.face.crops import NormRect, detection_roi, image_to_tensor, landmarks_roi, project_from_roi
-from facegraph.plugins.face.nms import iou_matrix
-from facegraph.plugins.face.smoothing import LandmarkSmoother
+from facegraph.plugins.face.mediapipe import bundle
+from facegraph.plugins.face.mediapipe import mirror_pairs as pairing
+from facegraph.plugins.face.mediapipe.blazeface import Detection
+from facegraph.plugins.face.mediapipe.crops import NormRect, detection_roi, image_to_tensor, landmarks_roi, project_from_roi
+from facegraph.plugins.face.mediapipe.nms import iou_matrix
+from facegraph.plugins.face.mediapipe.landmark_smoothing import LandmarkSmoother
 from facegraph.plugins.face.track_ids import TrackIds
 
 INPUT_SIZE = 256

@@ -1,6 +1,6 @@
 """Renderer ms/image and rig-mapper us/frame, each next to a reference measured in the same run; prints JSON.
 
-    .venv/bin/python benchmarks/rig.py [--frames 200] [--no-dense]
+    .venv/bin/python benchmarks/rig_speed.py [--frames 200] [--no-dense]
 
 Everything runs on one thread (NUMBA_NUM_THREADS, OPENBLAS/OMP/MKL_NUM_THREADS = 1 unless set):
 a training worker renders one image at a time in its own process.
@@ -40,7 +40,7 @@ from pathlib import Path  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from facegraph.plugins.mappers.files import load_onnx_mapper  # noqa: E402
+from facegraph.plugins.mappers.mapper_files import load_onnx_mapper  # noqa: E402
 from facegraph.plugins.rigs import raster  # noqa: E402
 from facegraph.plugins.rigs.render import Camera, Renderer, visible_fragments  # noqa: E402
 from facegraph.plugins.rigs.rig import Geometry, load_rig  # noqa: E402

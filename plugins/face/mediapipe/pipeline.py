@@ -19,13 +19,13 @@ import numpy as np
 
 from facegraph.values.face import FaceExpression, FaceLandmarks
 
-from facegraph.plugins.face import bundle
-from facegraph.plugins.face.blazeface import BlazeFace
-from facegraph.plugins.face.blendshapes import Blendshapes
-from facegraph.plugins.face.crops import check_frame
-from facegraph.plugins.face.facemesh import FaceTracker, load_face_mesh
-from facegraph.plugins.face.geometry import parse_canonical_face
-from facegraph.plugins.face.pose import PoseSolver
+from facegraph.plugins.face.mediapipe import bundle
+from facegraph.plugins.face.mediapipe.blazeface import BlazeFace
+from facegraph.plugins.face.mediapipe.blendshapes import Blendshapes
+from facegraph.plugins.face.mediapipe.crops import check_frame
+from facegraph.plugins.face.mediapipe.facemesh import FaceTracker, load_face_mesh
+from facegraph.plugins.face.mediapipe.canonical_face import parse_canonical_face
+from facegraph.plugins.face.mediapipe.geometry_pipeline import PoseSolver
 from facegraph.plugins.face.regressor import FaceInput, Regressor
 
 

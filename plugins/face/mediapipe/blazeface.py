@@ -13,9 +13,9 @@ import numpy as np
 
 from facegraph.engine.inference import Model
 
-from facegraph.plugins.face import anchors
-from facegraph.plugins.face.crops import image_to_tensor, sub_rect_to_image
-from facegraph.plugins.face.nms import weighted_nms
+from facegraph.plugins.face.mediapipe import anchors
+from facegraph.plugins.face.mediapipe.crops import image_to_tensor, sub_rect_to_image
+from facegraph.plugins.face.mediapipe.nms import weighted_nms
 
 
 @dataclass(frozen=True)

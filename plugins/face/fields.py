@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from facegraph.engine import Field
 
-from facegraph.plugins.face.bundle import BACKENDS, MODEL_NAME
+from facegraph.plugins.face.mediapipe.bundle import BACKENDS, MODEL_NAME
 
 from facegraph.values.ports import LANDMARK_SET  # noqa: F401  (the face nodes import it from here)
 

@@ -14,8 +14,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from facegraph.plugins.face import bundle
-from facegraph.plugins.face.geometry import parse_canonical_face
+from facegraph.plugins.face.mediapipe import bundle
+from facegraph.plugins.face.mediapipe.canonical_face import parse_canonical_face
 
 IRIS_PARTNERS = (473, 476, 475, 474, 477, 468, 471, 470, 469, 472)   # of 468..477
 

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from facegraph.plugins.face.geometry import CanonicalFace
+from facegraph.plugins.face.mediapipe.canonical_face import CanonicalFace
 
 
 def weighted_procrustes(src: np.ndarray, dst: np.ndarray, weights: np.ndarray) -> np.ndarray:
