@@ -43,7 +43,8 @@ import numpy as np  # noqa: E402
 from facegraph.plugins.mappers.mapper_files import load_onnx_mapper  # noqa: E402
 from facegraph.plugins.rigs import raster  # noqa: E402
 from facegraph.plugins.rigs.render import Camera, Renderer, visible_fragments  # noqa: E402
-from facegraph.plugins.rigs.rig import Geometry, load_rig  # noqa: E402
+from facegraph.plugins.rigs.mesh import Geometry  # noqa: E402
+from facegraph.plugins.rigs.rig import load_rig  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FACS50 = ROOT / "graphs" / "rigs" / "facs50" / "rig.yaml"

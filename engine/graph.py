@@ -8,9 +8,10 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from facegraph.engine.errors import ConfigError, GraphError, GraphErrors, did_you_mean
-from facegraph.engine.node import Node, Sink, Source
+from facegraph.engine.node import Node, Source
 from facegraph.engine.ports import ANY, PortType, SameAs
 from facegraph.engine.registry import Registry, load_registry
+from facegraph.engine.runtime import Runtime
 from facegraph.engine.spec import GraphSpec, InputSpec, NodeSpec, apply_overrides, load_spec, spec_from_dict
 
 
@@ -33,8 +34,6 @@ class Graph:
 
         `progress`: a progress line on stderr when every source knows its length (engine/run_progress.py).
         """
-        from facegraph.engine.runtime import Runtime  # runtime imports graph types; keep the import one-way
-
         return Runtime(self, drain_timeout=drain_timeout).run(handle_signals=handle_signals, progress=progress)
 
 
@@ -211,7 +210,3 @@ def _resolve_types(spec: GraphSpec, order: list[str], classes: dict[str, type[No
 def input_spec(node: Node, graph: Graph, port: str) -> InputSpec | None:
     """The wiring of `port` on `node`, or None when unconnected."""
     return graph.spec.node(node.id).inputs.get(port)
-
-
-def is_sink(node: Node) -> bool:
-    return isinstance(node, Sink) or not type(node).outputs

@@ -194,3 +194,9 @@ class Source(Node):
 
 class Sink(Node):
     """A node without outputs; its end-to-end latency is measured from the `t` of captured packets."""
+
+
+def is_sink(node: Node) -> bool:
+    """A Sink, or any node without outputs (it ends a branch of the graph)."""
+    return isinstance(node, Sink) or not type(node).outputs
+

@@ -6,16 +6,19 @@ import logging
 import signal
 import threading
 import time
+from typing import TYPE_CHECKING
 from dataclasses import dataclass
 
 from facegraph.engine.edges import LATEST, Edge, Inbox, edge_queue
 from facegraph.engine.errors import FacegraphError, FatalNodeError, NodeError
-from facegraph.engine.graph import Graph, is_sink
-from facegraph.engine.node import Node, NodeContext, Source
+from facegraph.engine.node import Node, NodeContext, Source, is_sink
 from facegraph.engine.packet import Packet
 from facegraph.engine.run_progress import RunProgress
 from facegraph.engine.stats import GraphStats, LatencyRecorder, NodeStats
 from facegraph.engine.timers import Timers
+
+if TYPE_CHECKING:   # for the annotation only: graph.py imports this module
+    from facegraph.engine.graph import Graph
 
 log = logging.getLogger("facegraph")
 

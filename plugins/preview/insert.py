@@ -17,7 +17,8 @@ import socket
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from facegraph.engine.graph import Graph, is_sink
+from facegraph.engine.graph import Graph
+from facegraph.engine.node import is_sink
 from facegraph.engine.node import Source
 from facegraph.engine.spec import GraphSpec, InputSpec, NodeSpec
 

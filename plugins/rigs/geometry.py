@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from facegraph.engine.errors import did_you_mean
 
 from facegraph.plugins.rigs.gltf import read_gltf
 from facegraph.plugins.rigs.obj import read_obj
-from facegraph.plugins.rigs.rig import Geometry, Rig, RigError
+from facegraph.plugins.rigs.mesh import Geometry, RigError
+
+if TYPE_CHECKING:   # the annotation only: rig.py imports this module
+    from facegraph.plugins.rigs.rig import Rig
 
 
 def load_geometry(rig: Rig) -> Geometry:

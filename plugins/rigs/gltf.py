@@ -24,7 +24,7 @@ import numpy as np
 
 from facegraph.engine.files import MB, inside, read_limited
 
-from facegraph.plugins.rigs.rig import RigError, degenerate_triangles
+from facegraph.plugins.rigs.mesh import RigError, degenerate_triangles
 
 MAX_GEOMETRY_BYTES = 1024 * MB   # far above any face rig's glTF or buffer, far below a device's endless stream
 MAX_ACCESSOR_COUNT = 4_000_000   # elements of one accessor: ict52 has 14k vertices and 85k indices

@@ -15,7 +15,7 @@ import numpy as np
 
 from facegraph.engine.files import MB, read_text_limited
 
-from facegraph.plugins.rigs.rig import RigError, degenerate_triangles
+from facegraph.plugins.rigs.mesh import RigError, degenerate_triangles
 
 
 MAX_OBJ_VERTICES = 1_000_000   # ict52's face is 14k vertices; a full-body scan is a few 100k

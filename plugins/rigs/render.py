@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from facegraph.plugins.rigs import raster
-from facegraph.plugins.rigs.rig import Geometry
+from facegraph.plugins.rigs.mesh import Geometry
 from facegraph.plugins.rigs.view import FRONTAL, View
 
 

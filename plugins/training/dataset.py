@@ -38,12 +38,11 @@ import numpy as np
 from facegraph.engine.errors import FacegraphError
 
 from facegraph.plugins.rigs.people import TRAINING_STREAM
-from facegraph.plugins.rigs.view import FRONTAL
 
+from facegraph.plugins.training.render_pool import CHUNK, init_worker, render_chunk
 from facegraph.plugins.training.stage1 import Stage1, Stage1Info
 
 ROUTES = ("builtin", "geometric", "maya")
-CHUNK = 32  # samples per pool task: small enough for a live progress line, big enough to amortise IPC
 
 
 @dataclass(frozen=True)
@@ -133,94 +132,6 @@ def landmark_pixels(rig, renderer, weights: np.ndarray) -> np.ndarray:
     return points
 
 
-# --- the render pool: one renderer + stage 1 per worker process ------------------------------
-_worker: dict = {}
-
-
-def _init_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str = "rig",
-                 mirror: bool = False, people: PeopleSpec | None = None) -> None:
-    """Build this worker's renderer and stage 1. A failure is kept and raised by the first task:
-    a Pool replaces a worker whose initializer raises, forever, so raising here would hang."""
-    try:
-        _build_worker(rig_path, size, info, model, neutral, mirror, people)
-    except Exception as exc:  # any failure: the parent re-raises it from the first chunk
-        _worker.clear()
-        # as a plain FacegraphError: it must survive pickling back to the parent (ConfigError's does not)
-        message = str(exc) if isinstance(exc, FacegraphError) else f"render worker: {type(exc).__name__}: {exc}"
-        _worker["error"] = FacegraphError(message)
-
-
-def _build_worker(rig_path: str, size: int, info: Stage1Info, model: str, neutral: str, mirror: bool,
-                  people: PeopleSpec | None = None) -> None:
-    from facegraph.plugins.rigs.render import Renderer
-    from facegraph.plugins.rigs.rig import load_rig
-
-    _worker.pop("error", None)
-    rig = load_rig(rig_path)
-    renderer = Renderer.for_rig(rig, size)
-    stage1 = Stage1(info, model, mirror)
-    if stage1.takes_neutral and neutral == "rig":   # with people, each person's replaces it: this checks the framing
-        stage1.use_neutral(renderer.render(np.zeros(len(rig.names), np.float32)))  # the rig's own neutral
-    _worker["renderer"], _worker["stage1"] = renderer, stage1
-    _worker["people"], _worker["neutral"] = people, neutral
-    # whose face is rendered (person index, Person; None: the rig's), and whose neutral under which camera is
-    # the reference now (the rig's, frontal: just read) and whether it could be read
-    _worker["person"], _worker["neutral_key"], _worker["neutral_usable"] = (None, None), (None, FRONTAL), True
-
-
-def neutral_view(view):
-    """The camera of `view` with the head turned to the front: how a live neutral is seen (the same camera,
-    light and framing; a resting face captured or estimated near frontal while each frame turns its own way)."""
-    from dataclasses import replace
-
-    return replace(view, yaw=0.0, pitch=0.0, roll=0.0)
-
-
-def _render(renderer, person, weights: np.ndarray, view):
-    """A sample on `person`'s face (None: the rig's own)."""
-    if person is None:
-        return renderer.render(weights, view)
-    return renderer.render_vertices(person.deformed(renderer.geometry, weights), view, colors=person.colors)
-
-
-def _read_neutral(renderer, stage1, person, view, neutral: str) -> bool:
-    """Read `person`'s neutral (None: the rig's), in this view's camera with the head frontal, as the reference;
-    False when the tracker finds no face or the regressor cannot align it."""
-    if not (stage1.takes_neutral and neutral == "rig"):
-        return True
-    try:
-        stage1.use_neutral(_render(renderer, person, np.zeros(len(renderer.geometry.deltas), np.float32),
-                                   neutral_view(view)))
-    except (FacegraphError, ValueError):
-        return False
-    return True
-
-
-def _render_chunk(task: tuple[int, np.ndarray, list | None]) -> tuple[int, np.ndarray, np.ndarray]:
-    start, weights, views = task
-    if "error" in _worker:
-        raise _worker["error"]
-    renderer, stage1, people = _worker["renderer"], _worker["stage1"], _worker["people"]
-    out = np.full((len(weights), len(stage1.names)), np.nan, np.float32)
-    found = np.zeros(len(weights), bool)
-    for i, w in enumerate(weights):
-        view = views[i] if views else FRONTAL
-        index = None if people is None else (start + i) // people.group
-        if index != _worker["person"][0]:
-            _worker["person"] = (index, people.person(renderer.geometry, index))
-        person = _worker["person"][1]
-        key = (index, neutral_view(view))
-        if key != _worker["neutral_key"]:   # another face, or another camera: its neutral is the reference
-            _worker["neutral_key"] = key
-            _worker["neutral_usable"] = _read_neutral(renderer, stage1, person, view, _worker["neutral"])
-        if not _worker["neutral_usable"]:
-            continue
-        coefficients = stage1.from_image(_render(renderer, person, w, view))
-        if coefficients is not None:
-            out[i], found[i] = coefficients, True
-    return start, out, found
-
-
 def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "builtin", size: int = 256,
                    workers: int = 2, model: str = "", progress: Callable[[int], None] | None = None,
                    maya=None, views: list | None = None, neutral: str = "rig", engine: str = "local",
@@ -268,16 +179,16 @@ def build_features(rig, weights: np.ndarray, info: Stage1Info, route: str = "bui
         tasks = [(s, weights[s:s + CHUNK], views[s:s + CHUNK] if views else None) for s in range(0, n, CHUNK)]
         # spawn, not fork: the parent may hold threads (a test runner, onnxruntime) that fork would copy mid-lock.
         context = multiprocessing.get_context("spawn")
-        with context.Pool(workers, _init_worker, (str(rig.path), size, info, model, neutral, mirror, people)) as pool:
+        with context.Pool(workers, init_worker, (str(rig.path), size, info, model, neutral, mirror, people)) as pool:
             done = 0
-            for start, out, ok in pool.imap_unordered(_render_chunk, tasks):
+            for start, out, ok in pool.imap_unordered(render_chunk, tasks):
                 features[start:start + len(out)], found[start:start + len(out)] = out, ok
                 done += len(out)
                 report(done)
     elif route == "builtin":
-        _init_worker(str(rig.path), size, info, model, neutral, mirror, people)
+        init_worker(str(rig.path), size, info, model, neutral, mirror, people)
         for start in range(0, n, CHUNK):
-            _, out, ok = _render_chunk((start, weights[start:start + CHUNK],
+            _, out, ok = render_chunk((start, weights[start:start + CHUNK],
                                         views[start:start + CHUNK] if views else None))
             features[start:start + len(out)], found[start:start + len(out)] = out, ok
             report(start + len(out))

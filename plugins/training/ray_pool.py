@@ -2,8 +2,8 @@
 
     features, found = ray_features(rig, weights, info, size, workers, model, views, neutral, address, report)
 
-Each actor is one worker of dataset.py's pool: it builds its renderer and stage 1 once
-(`_build_worker`) and then renders chunks of CHUNK samples with `_render_chunk`, the very
+Each actor is one worker of the render pool (render_pool.py): it builds its renderer and stage 1 once
+(render_pool.py's `init_worker`) and then renders chunks of CHUNK samples with `render_chunk`, the very
 functions the local pool runs. Results are placed by their start index, never in completion
 order, and every sample is an unrelated still (image mode), so the data set does not depend on
 which actor rendered what: it equals the local pool's bit for bit for the same seed.
@@ -29,7 +29,7 @@ import numpy as np
 from facegraph.engine.errors import FacegraphError
 from facegraph.engine.files import read_limited
 
-from facegraph.plugins.training import dataset
+from facegraph.plugins.training import render_pool
 from facegraph.plugins.training.stage1 import Stage1Info
 
 MAX_RIG_BYTES = 256 * 1024 * 1024
@@ -60,7 +60,7 @@ def _file_bytes(value: str, what: str) -> tuple[str, bytes]:
 
 
 class RenderActor:
-    """One render worker on a Ray node: the shipped files unpacked, then dataset.py's worker state."""
+    """One render worker on a Ray node: the shipped files unpacked, then render_pool.py's worker state."""
 
     def __init__(self, rig_zip: bytes, rig_file: str, size: int, info: Stage1Info, model: tuple | None,
                  store_models: dict[str, bytes], files: dict, neutral: str,
@@ -83,10 +83,10 @@ class RenderActor:
             path.write_bytes(data)
             config[key] = str(path)
         info = dataclasses.replace(info, config=config)
-        dataset._init_worker(str(self.folder / "rig" / rig_file), size, info, model_path, neutral, mirror, people)
+        render_pool.init_worker(str(self.folder / "rig" / rig_file), size, info, model_path, neutral, mirror, people)
 
     def render(self, start: int, weights: np.ndarray, views: list | None):
-        return dataset._render_chunk((start, weights, views))
+        return render_pool.render_chunk((start, weights, views))
 
     def __del__(self):
         shutil.rmtree(getattr(self, "folder", ""), ignore_errors=True)
@@ -130,8 +130,8 @@ def ray_features(rig, weights: np.ndarray, info: Stage1Info, size: int, workers:
                                       mirror, people)
 
         actors = [new_actor() for _ in range(workers)]
-        chunks = [(s, weights[s:s + dataset.CHUNK], views[s:s + dataset.CHUNK] if views else None)
-                  for s in range(0, n, dataset.CHUNK)]
+        chunks = [(s, weights[s:s + render_pool.CHUNK], views[s:s + render_pool.CHUNK] if views else None)
+                  for s in range(0, n, render_pool.CHUNK)]
         queue, pending, done, replaced = iter(chunks), {}, 0, 0
 
         def submit(slot: int, chunk) -> None:
