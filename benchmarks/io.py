@@ -44,7 +44,7 @@ from facegraph.engine import build_graph  # noqa: E402
 from facegraph.values.weights import Weights  # noqa: E402
 from facegraph.plugins.net.maya_port import CommandPort, pack_commands, weight_calls  # noqa: E402
 from facegraph.plugins.sinks.osc import OscSink  # noqa: E402
-from facegraph.plugins.wire import decode_message, encode_packet  # noqa: E402
+from facegraph.plugins.net.wire import decode_message, encode_packet  # noqa: E402
 from tests.fakes.maya_server import FakeMayaServer  # noqa: E402
 from tests.plugins.test_osc import ARKIT  # noqa: E402
 

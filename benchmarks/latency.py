@@ -44,7 +44,7 @@ from facegraph.engine.spec import load_spec  # noqa: E402
 from facegraph.engine.inference import openvino_available  # noqa: E402
 from facegraph.engine.runtime import Runtime  # noqa: E402
 from facegraph.plugins.face.mediapipe import bundle  # noqa: E402
-from facegraph.plugins.preview.insert import free_udp_port  # noqa: E402
+from facegraph.plugins.net.udp_peer import free_udp_port  # noqa: E402
 
 LIVE_GRAPHS = ("webcam_rig_vmc", "webcam_vmc", "webcam_vrm_vmc", "webcam_livelink", "webcam_ifacialmocap")
 UDP_SINKS = ("sink.osc", "sink.livelink", "sink.ifacialmocap")

@@ -1,9 +1,21 @@
 """Hook specifications for facegraph plugins (pluggy project name "facegraph"); docs/plugins.md lists them."""
 
+import importlib
+
 import pluggy
 
 hookspec = pluggy.HookspecMarker("facegraph")
 hookimpl = pluggy.HookimplMarker("facegraph")
+
+
+def imported(*names: str) -> list:
+    """The objects named "package.module:Name", imported now: a family's hooks name their node types,
+    commands and models this way, so importing one module of a family never imports all the others."""
+    found = []
+    for name in names:
+        module, _, attribute = name.partition(":")
+        found.append(getattr(importlib.import_module(module), attribute))
+    return found
 
 
 @hookspec
@@ -23,7 +35,7 @@ def facegraph_port_types():
 
 @hookspec
 def facegraph_models():
-    """Return a list of ModelSpec entries (engine/models.py) for the model store: `facegraph models install NAME`."""
+    """Return a list of ModelSpec entries (engine/model_spec.py) for the model store: `facegraph models install NAME`."""
 
 
 @hookspec

@@ -19,6 +19,7 @@ for its timers.
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from collections.abc import Callable, Iterable, Mapping
@@ -220,20 +221,42 @@ def run_node(node: str | type[Node], config: Mapping[str, Any] | None = None,
 
 
 class Running:
-    """A graph running in a background thread (live tests); `packets` fills as the tap receives them."""
+    """A graph running in a background thread (live tests); `packets` fills as the tap receives them.
 
-    def __init__(self, nodes: list[dict] | dict, tap: str | None = None, mode: str = "offline",
-                 extra_types: Iterable[type[Node]] = (), capacity: int | None = None, ms: float = 0.0):
-        """`capacity` makes the tap's collector a blocking queue of that size; `ms` a slow one."""
+    `graph` is what `run_graph` takes (node dicts or a whole graph dict), a graph file's path
+    (with `overrides`, as `facegraph run --set`), or a built Graph::
+
+        with Running("graphs/webcam_rig_vmc.yaml", overrides=["cam.device=clip.mp4"], mode="live") as run:
+            run.wait_for(lambda: receiver.count() > 10)
+        run.result.exit_code                     # the RunResult, once stopped
+    """
+
+    def __init__(self, graph, tap: str | None = None, mode: str | None = None,
+                 extra_types: Iterable[type[Node]] = (), capacity: int | None = None, ms: float = 0.0,
+                 overrides: Iterable[str] = ()):
+        """`capacity` makes the tap's collector a blocking queue of that size; `ms` a slow one.
+        `mode` overrides a file's mode (node dicts: default offline); a Graph runs as it was built."""
+        from facegraph.engine.graph import Graph, load_graph
         from facegraph.engine.runtime import Runtime
 
-        policy = "block" if capacity is not None else None
-        graph, received = _graph_with_taps(nodes, [tap] if tap else [], mode, extra_types, policy, capacity, ms)
+        if isinstance(graph, (str, os.PathLike)):
+            graph = load_graph(graph, list(overrides), mode=mode)
+        if isinstance(graph, Graph):
+            self.packets: list[Packet] = []
+        else:
+            policy = "block" if capacity is not None else None
+            graph, received = _graph_with_taps(graph, [tap] if tap else [], mode or "offline", extra_types, policy,
+                                               capacity, ms)
+            self.packets = next(iter(received.values()), [])   # no tap: a graph watched some other way
+        self.graph = graph
         self.runtime = Runtime(graph)
-        self.packets = next(iter(received.values()), [])   # no tap: a graph watched some other way
         self.result = None
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
+
+    def stats(self, node_id: str):
+        """The live NodeStats of one node (errors, processed, ...), read while the graph runs."""
+        return self.runtime.runners[node_id].stats
 
     def _run(self):
         self.result = self.runtime.run()

@@ -11,7 +11,7 @@ from facegraph.values.ports import FACES
 
 from facegraph.plugins.face.mediapipe import bundle
 from facegraph.plugins.face.mediapipe.blazeface import BlazeFace
-from facegraph.plugins.face.fields import backend_field, model_field, threads_field
+from facegraph.plugins.face.fields import inference_fields
 from facegraph.plugins.face.mediapipe.crops import check_frame
 from facegraph.plugins.face.track_ids import TrackIds
 
@@ -34,9 +34,7 @@ class BlazeFaceNode(Node):
         max_faces=Field(int, 1, "at most this many faces per frame", min=1, max=32),
         nms_threshold=Field(float, 0.5, "IoU above which detections merge (weighted NMS)", min=0, max=1),
         track_iou=Field(float, 0.3, "IoU with last frame's box needed to keep a track id", min=0, max=1),
-        threads=threads_field(),
-        backend=backend_field(),
-        model=model_field(),
+        **inference_fields(),
     )
 
     def open(self, ctx):

@@ -6,8 +6,6 @@ from facegraph.engine import Field
 
 from facegraph.plugins.face.mediapipe.bundle import BACKENDS, MODEL_NAME
 
-from facegraph.values.ports import LANDMARK_SET  # noqa: F401  (the face nodes import it from here)
-
 
 def model_field() -> Field:
     return Field(str, "", "path of a face_landmarker.task bundle; empty = the model store's "
@@ -22,6 +20,11 @@ def threads_field(default: int = 1) -> Field:
 def backend_field() -> Field:
     return Field(str, "auto", "inference runtime: auto (the faster installed one for this model), "
                               "litert or openvino", choices=BACKENDS)
+
+
+def inference_fields(threads: int = 1) -> dict[str, Field]:
+    """threads, backend and model: the fields of every node that runs the MediaPipe bundle's models."""
+    return {"threads": threads_field(threads), "backend": backend_field(), "model": model_field()}
 
 
 def onnx_signature(path: str) -> tuple[list[tuple], list[tuple]]:

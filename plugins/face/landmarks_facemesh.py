@@ -33,11 +33,11 @@ import numpy as np
 from facegraph.engine import Field, Input, Node, NodeError, Output, Schema
 from facegraph.values.face import FaceLandmarks, Landmarks
 from facegraph.engine.ports import FRAME
-from facegraph.values.ports import FACES, LANDMARKS
+from facegraph.values.ports import FACES, LANDMARKS, LANDMARK_SET
 
 from facegraph.plugins.face.mediapipe import bundle
 from facegraph.plugins.face.mediapipe.blazeface import BlazeFace, Detection
-from facegraph.plugins.face.fields import LANDMARK_SET, backend_field, model_field, resolve_running_mode, running_mode_field, threads_field
+from facegraph.plugins.face.fields import inference_fields, resolve_running_mode, running_mode_field
 from facegraph.plugins.face.mediapipe.crops import check_frame
 from facegraph.plugins.face.mediapipe.facemesh import FaceTracker, load_face_mesh
 from facegraph.plugins.face.mediapipe.mirror_pairs import usable_cores
@@ -66,9 +66,7 @@ class FaceMeshNode(Node):
                                   "side); what `rig train` trains on"),
         min_score=Field(float, 0.5, "detection confidence of the built-in detector (faces unconnected)",
                         min=0, max=1),
-        threads=threads_field(),
-        backend=backend_field(),
-        model=model_field(),
+        **inference_fields(),
     )
 
     def open(self, ctx):

@@ -10,7 +10,7 @@ from facegraph.values.face import FaceExpression, Pose
 from facegraph.plugins.face.mediapipe import bundle
 from facegraph.plugins.face.mediapipe.blendshapes import Blendshapes
 from facegraph.values.arkit import NAMES, SET_NAME
-from facegraph.plugins.face.fields import backend_field, model_field, threads_field
+from facegraph.plugins.face.fields import inference_fields
 from facegraph.plugins.face.mediapipe.canonical_face import parse_canonical_face
 from facegraph.plugins.face.mediapipe.geometry_pipeline import PoseSolver, euler_degrees
 from facegraph.plugins.face.regressor import VIDEO, FaceInput, Regressor
@@ -37,9 +37,7 @@ class BlendshapesRegressor(Regressor):
     coefficient_set = SET_NAME
     config_schema = Schema(
         pose=Field(bool, True, "also fit the head pose"),
-        threads=threads_field(),
-        backend=backend_field(),
-        model=model_field(),
+        **inference_fields(),
     )
 
     @classmethod

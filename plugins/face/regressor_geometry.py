@@ -38,7 +38,7 @@ from facegraph.plugins.face.alignment import POINTS, CanonicalFrame, check_point
 from facegraph.values.arkit import NAMES as SCORE_NAMES
 from facegraph.plugins.face.mediapipe.blendshapes import Blendshapes
 from facegraph.plugins.face.regressor_blendshapes import HeadPose
-from facegraph.plugins.face.fields import backend_field, model_field, threads_field
+from facegraph.plugins.face.fields import inference_fields
 from facegraph.plugins.face.neutral import NeutralEstimate, generic_neutral
 from facegraph.plugins.face.regressor import VIDEO, FaceInput, Regressor
 
@@ -81,9 +81,7 @@ class GeometryRegressor(Regressor):
         osc_host=Field(str, "127.0.0.1", "address the trigger listener binds"),
         osc_address=Field(str, "/facegraph/neutral", "OSC address that starts a capture"),
         pose=Field(bool, True, "also fit the head pose"),
-        threads=threads_field(),
-        backend=backend_field(),
-        model=model_field(),
+        **inference_fields(),
     )
 
     @classmethod

@@ -6,18 +6,17 @@ of that channel (counted as an error) before doing anything else. animate.peak (
 makes peaks out of still values, shares their per-channel plumbing (channels.py).
 """
 
-from facegraph.engine.hookspecs import hookimpl
+from facegraph.engine.hookspecs import hookimpl, imported
 
 
 @hookimpl
 def facegraph_node_types():
-    """This family's node types; imported here, not at package import, so that a module of
-    the family can import another family's module without a cycle."""
-    from facegraph.plugins.filters.calibrate import CalibrateFilter
-    from facegraph.plugins.filters.ema import EmaFilter
-    from facegraph.plugins.filters.hold import HoldFilter
-    from facegraph.plugins.filters.mirror import MirrorFilter
-    from facegraph.plugins.filters.one_euro import OneEuroFilter
-    from facegraph.plugins.filters.peak import PeakNode
-    from facegraph.plugins.filters.remap import RemapFilter
-    return [CalibrateFilter, EmaFilter, HoldFilter, MirrorFilter, OneEuroFilter, PeakNode, RemapFilter]
+    """This family's node types."""
+    return imported(
+        "facegraph.plugins.filters.calibrate:CalibrateFilter",
+        "facegraph.plugins.filters.ema:EmaFilter",
+        "facegraph.plugins.filters.hold:HoldFilter",
+        "facegraph.plugins.filters.mirror:MirrorFilter",
+        "facegraph.plugins.filters.one_euro:OneEuroFilter",
+        "facegraph.plugins.filters.peak:PeakNode",
+        "facegraph.plugins.filters.remap:RemapFilter")

@@ -64,6 +64,7 @@ def pick_face(expression: Expression, choice: str | int) -> FaceExpression | Non
 class Mapper(Node):
     """Base of mapper nodes (not registered itself)."""
 
+    chainable = True   # a mapping is cheap and never blocks: it may run on the thread of the node before it
     inputs = {"expression": Input(EXPRESSION, "stage-1 coefficients per face")}
     outputs = {"weights": Output(WEIGHTS, "the rig's blendshape weights; face=False on frames without the face")}
     config_schema = Schema(face=FACE_FIELD)

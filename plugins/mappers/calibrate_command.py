@@ -34,7 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def insert_routine(spec, args) -> tuple[str, str | None]:
     """Add the sink.calibration node to `spec`; (mapper node id, regressor node id or None)."""
-    from facegraph.plugins.preview.insert import free_udp_port
+    from facegraph.plugins.net.udp_peer import free_udp_port
     from facegraph.engine.spec import InputSpec, NodeSpec
 
     mappers = [n for n in spec.nodes if n.type == "mapper.mlp" and (args.node is None or n.id == args.node)]

@@ -16,7 +16,6 @@ class LinearMapper(FileMapper):
     """
 
     type_name = "mapper.linear"
-    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     path_key = "path"
     config_schema = (Schema(path=Field(str, doc="the .json or .npz file (relative to the working directory)",
                                        file="read"))

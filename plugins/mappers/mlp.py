@@ -23,7 +23,6 @@ class MlpMapper(FileMapper):
     """
 
     type_name = "mapper.mlp"
-    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     path_key = "model"
     config_schema = (Schema(model=Field(str, doc="path of the ONNX mapper file (relative to the working directory)",
                                         file="read"))

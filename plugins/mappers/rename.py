@@ -60,7 +60,6 @@ class RenameMapper(Mapper):
     """
 
     type_name = "mapper.rename"
-    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     config_schema = (Schema(
         map=Field(dict, {}, "{coefficient: target name} or {coefficient: {to: name, gain: g}}; with a preset, "
                   "entries added to or replacing the preset's"),

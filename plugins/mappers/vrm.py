@@ -73,7 +73,6 @@ class VrmMapper(Mapper):
     """
 
     type_name = "mapper.vrm"
-    chainable = True   # cheap, never blocks: may run on the thread of the node before it
     config_schema = Mapper.config_schema | Schema(
         preset=Field(str, "vrm1", "vrm0 (VRM 0.x preset names) or vrm1 (VRM 1.0 expression names)",
                      choices=tuple(PRESETS)))

@@ -66,8 +66,20 @@ class UdpPeer:
     def close(self) -> None:
         self.sock.close()
 
+    @property
+    def refusals(self) -> str:
+        """'' or "N refused: nothing was listening", for a sink's summary line at close."""
+        return f"{self.refused} refused: nothing was listening" if self.refused else ""
+
 
 def describe(address: tuple) -> str:
     """host:port, with IPv6 hosts in brackets."""
     host, port = address[0], address[1]
     return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port free right now (the OS picks it; a race with another program is possible but rare)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.bind((host, 0))
+        return sock.getsockname()[1]

@@ -13,14 +13,13 @@ in the menu with a rig.yaml beside it shows that rig when it is loaded.
 from __future__ import annotations
 
 import logging
-import socket
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from facegraph.engine.graph import Graph
-from facegraph.engine.node import is_sink
-from facegraph.engine.node import Source
+from facegraph.engine.node import Source, is_sink
 from facegraph.engine.spec import GraphSpec, InputSpec, NodeSpec
+from facegraph.plugins.net.udp_peer import free_udp_port
 
 log = logging.getLogger("facegraph")
 
@@ -44,13 +43,6 @@ class PreviewOptions:
     mappers: list[str] = field(default_factory=list)
     calibration: str = ""    # --calibration NAME: the regressor's neutral and the page's routine use this name
     hold: bool = False       # --hold: keep the page up after a finite graph ends
-
-
-def free_udp_port(host: str = "127.0.0.1") -> int:
-    """A UDP port free right now (the OS picks it; a race with another program is possible but rare)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        sock.bind((host, 0))
-        return sock.getsockname()[1]
 
 
 def _outputs(graph: Graph, type_name: str) -> list[tuple[str, str]]:

@@ -1,19 +1,18 @@
+"""Sinks: CSV takes, JSON lines, OSC (ARKit and VMC), Live Link Face, iFacialMocap, VTube Studio, Maya, ZeroMQ."""
 
-
-from facegraph.engine.hookspecs import hookimpl
+from facegraph.engine.hookspecs import hookimpl, imported
 
 
 @hookimpl
 def facegraph_node_types():
-    """This family's node types; imported here, not at package import, so that a module of
-    the family can import another family's module without a cycle."""
-    from facegraph.plugins.sinks.csv import CsvSink
-    from facegraph.plugins.sinks.ifacialmocap import IFacialMocapSink
-    from facegraph.plugins.sinks.jsonl import JsonlSink
-    from facegraph.plugins.sinks.livelink import LiveLinkSink
-    from facegraph.plugins.sinks.maya import MayaSink
-    from facegraph.plugins.sinks.null import NullSink
-    from facegraph.plugins.sinks.osc import OscSink
-    from facegraph.plugins.sinks.vtubestudio import VtubeStudioSink
-    from facegraph.plugins.sinks.zmq import ZmqSink
-    return [CsvSink, IFacialMocapSink, JsonlSink, LiveLinkSink, MayaSink, NullSink, OscSink, VtubeStudioSink, ZmqSink]
+    """This family's node types."""
+    return imported(
+        "facegraph.plugins.sinks.csv:CsvSink",
+        "facegraph.plugins.sinks.ifacialmocap:IFacialMocapSink",
+        "facegraph.plugins.sinks.jsonl:JsonlSink",
+        "facegraph.plugins.sinks.livelink:LiveLinkSink",
+        "facegraph.plugins.sinks.maya:MayaSink",
+        "facegraph.plugins.sinks.null:NullSink",
+        "facegraph.plugins.sinks.osc:OscSink",
+        "facegraph.plugins.sinks.vtubestudio:VtubeStudioSink",
+        "facegraph.plugins.sinks.zmq:ZmqSink")

@@ -189,6 +189,5 @@ class LiveLinkSink(Sink):
         peer = getattr(self, "peer", None)
         if peer is not None:
             peer.close()
-            refused = f", {peer.refused} refused: nothing was listening" if peer.refused else ""
             log.info("sink '%s': sent %d frames to %s (%d dropped%s)", self.id, self.sent,
-                     describe(self.address), self.dropped, refused)
+                     describe(self.address), self.dropped, f", {peer.refusals}" if peer.refused else "")

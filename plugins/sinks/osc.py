@@ -246,5 +246,5 @@ class OscSink(Sink):
         peer = getattr(self, "peer", None)
         if peer is not None:
             peer.close()
-            refused = f" ({peer.refused} refused: nothing was listening)" if peer.refused else ""
-            log.info("sink '%s': sent %d frames to %s%s", self.id, self.sent, describe(self.address), refused)
+            log.info("sink '%s': sent %d frames to %s%s", self.id, self.sent, describe(self.address),
+                     f" ({peer.refusals})" if peer.refused else "")

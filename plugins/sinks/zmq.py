@@ -1,4 +1,4 @@
-"""sink.zmq: publishes packets as versioned msgpack messages (see facegraph.plugins.wire)."""
+"""sink.zmq: publishes packets as versioned msgpack messages (see facegraph.plugins.net.wire)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import zmq
 from facegraph.engine import Field, Input, Schema, Sink
 from facegraph.plugins.net import zmq_curve
 from facegraph.plugins.net.zmq_endpoint import attach, check_endpoint, warn_if_exposed
-from facegraph.plugins.wire import encode_end, encode_packet
+from facegraph.plugins.net.wire import encode_end, encode_packet
 
 log = logging.getLogger("facegraph")
 

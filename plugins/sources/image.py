@@ -12,7 +12,7 @@ import numpy as np
 
 from facegraph.engine import ConfigError, Field, NodeError, Output, Schema, Source
 from facegraph.engine.ports import FRAME
-from facegraph.plugins.image_size import MAX_PIXELS, check_declared_size
+from facegraph.plugins.sources.image_size import MAX_PIXELS, check_declared_size
 
 log = logging.getLogger("facegraph")
 

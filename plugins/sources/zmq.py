@@ -12,7 +12,7 @@ from facegraph.engine import ConfigError, Field, Output, Schema, Source
 from facegraph.engine.ports import ANY, port_type_named, port_type_names
 from facegraph.plugins.net import zmq_curve
 from facegraph.plugins.net.zmq_endpoint import attach, check_endpoint, is_local, warn_if_exposed
-from facegraph.plugins.wire import WireError, decode_message
+from facegraph.plugins.net.wire import WireError, decode_message
 
 log = logging.getLogger("facegraph")
 

@@ -1,11 +1,9 @@
+"""Generic nodes any graph may use (util.delay)."""
 
-
-from facegraph.engine.hookspecs import hookimpl
+from facegraph.engine.hookspecs import hookimpl, imported
 
 
 @hookimpl
 def facegraph_node_types():
-    """This family's node types; imported here, not at package import, so that a module of
-    the family can import another family's module without a cycle."""
-    from facegraph.plugins.util.delay import DelayNode
-    return [DelayNode]
+    """This family's node types."""
+    return imported("facegraph.plugins.util.delay:DelayNode")

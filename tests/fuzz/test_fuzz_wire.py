@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, strategies as st
 
 from facegraph.values.weights import Weights
-from facegraph.plugins.wire import WireError, decode_message, encode_packet
+from facegraph.plugins.net.wire import WireError, decode_message, encode_packet
 
 from .support import FUZZ, no_hang
 

@@ -220,7 +220,7 @@ def test_filters_smooth_repair_and_mirror_the_kept_pose():
 def test_zmq_wire_carries_pose_and_gaze_of_weights():
     import msgpack
 
-    from facegraph.plugins.wire import decode_message, encode_packet
+    from facegraph.plugins.net.wire import decode_message, encode_packet
 
     data = encode_packet(w(pose(20, -5, 3), Gaze(1, 2, 3, 4)), 7, 1.5, "cam")
     raw = msgpack.unpackb(data, raw=False)                 # msgpack's own decoder, not ours

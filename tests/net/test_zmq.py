@@ -16,7 +16,7 @@ from facegraph.engine.errors import GraphError
 from facegraph.values.face import Expression, Face, FaceExpression, FaceLandmarks, Faces, Landmarks, Pose
 from facegraph.engine.testing import TESTING_TYPES, Running, collect, run_graph, source
 from facegraph.values.weights import Weights
-from facegraph.plugins.wire import WireError, decode_message, encode_end, encode_packet
+from facegraph.plugins.net.wire import WireError, decode_message, encode_end, encode_packet
 
 
 

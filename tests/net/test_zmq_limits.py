@@ -7,7 +7,7 @@ import numpy as np
 import zmq
 
 from facegraph.values.weights import Weights
-from facegraph.plugins.wire import encode_end, encode_packet
+from facegraph.plugins.net.wire import encode_end, encode_packet
 
 from tests.plugins.zmq_peers import Receiver, free_port, publisher, wait_subscribed
 

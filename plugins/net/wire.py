@@ -35,7 +35,7 @@ import numpy as np
 
 from facegraph.values.face import (Expression, Face, FaceExpression, FaceLandmarks, Faces, Gaze, Landmarks, Pose)
 from facegraph.values.weights import Weights
-from facegraph.plugins.image_size import MAX_PIXELS, check_declared_size
+from facegraph.plugins.sources.image_size import MAX_PIXELS, check_declared_size
 
 VERSION = 1
 _DTYPE_KINDS = frozenset("biuf")

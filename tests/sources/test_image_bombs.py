@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from facegraph.engine.testing import run_graph
-from facegraph.plugins.image_size import check_declared_size, declared_size
-from facegraph.plugins.wire import WireError, decode_message
+from facegraph.plugins.sources.image_size import check_declared_size, declared_size
+from facegraph.plugins.net.wire import WireError, decode_message
 
 
 def jpeg(width: int, height: int) -> bytes:

@@ -14,7 +14,7 @@ from facegraph.engine import build_graph
 from facegraph.plugins.net import keys
 from facegraph.engine.errors import GraphError
 from facegraph.values.weights import Weights
-from facegraph.plugins.wire import encode_end, encode_packet
+from facegraph.plugins.net.wire import encode_end, encode_packet
 
 from tests.plugins.zmq_peers import Receiver, free_port, publisher, wait_subscribed
 

@@ -1,0 +1,25 @@
+"""Every hook the engine specifies is documented on the plugins page, and the page names no hook that is gone
+(as datasette checks its plugin hooks against its docs)."""
+
+import re
+from pathlib import Path
+
+from facegraph.engine import hookspecs
+
+PLUGINS_PAGE = Path(__file__).resolve().parents[1] / "docs" / "plugins.md"
+
+
+def test_every_hookspec_is_documented_and_every_documented_hook_exists():
+    specs = {name for name in dir(hookspecs) if name.startswith("facegraph_")}
+    table = set(re.findall(r"^\| `(facegraph_\w+)` \|", PLUGINS_PAGE.read_text(encoding="utf-8"), re.M))
+    assert len(specs) >= 5
+    assert specs - table == set(), f"hooks missing from docs/plugins.md's hook table: {sorted(specs - table)}"
+    assert table - specs == set(), f"docs/plugins.md documents hooks that do not exist: {sorted(table - specs)}"
+
+
+def test_each_hook_names_what_it_returns_on_the_page():
+    text = PLUGINS_PAGE.read_text(encoding="utf-8")
+    for name in (n for n in dir(hookspecs) if n.startswith("facegraph_")):
+        row = next(line for line in text.splitlines() if line.startswith(f"| `{name}` |"))
+        returns = row.split("|")[2].strip()
+        assert returns, f"docs/plugins.md: the row of {name} says nothing of what it returns"
