@@ -22,6 +22,7 @@ nav:
   - Models: models.md
   - Security: security.md
   - Python API: api.md
+  - Architecture: architecture.md
   - Plugins: plugins.md
   - Testing plugins: testing.md
   - Benchmarks: benchmarks.md

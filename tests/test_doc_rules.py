@@ -1,12 +1,15 @@
-"""Every hook the engine specifies is documented on the plugins page, and the page names no hook that is gone
-(as datasette checks its plugin hooks against its docs)."""
+"""Rules the docs keep: every hook the engine specifies is on the plugins page and the page names no hook that
+is gone (as datasette checks its plugin hooks against its docs); no page cites a path of one machine."""
 
 import re
 from pathlib import Path
 
 from facegraph.engine import hookspecs
 
-PLUGINS_PAGE = Path(__file__).resolve().parents[1] / "docs" / "plugins.md"
+REPO = Path(__file__).resolve().parents[1]
+PLUGINS_PAGE = REPO / "docs" / "plugins.md"
+# a home folder, a checkout or virtualenv on someone's disk: what a reader's machine does not have
+MACHINE_PATH = re.compile(r"(/home/\w|/Users/\w|/root/|/work/|[A-Z]:\\Users|site-packages/|\.venv/lib/)")
 
 
 def test_every_hookspec_is_documented_and_every_documented_hook_exists():
@@ -23,3 +26,11 @@ def test_each_hook_names_what_it_returns_on_the_page():
         row = next(line for line in text.splitlines() if line.startswith(f"| `{name}` |"))
         returns = row.split("|")[2].strip()
         assert returns, f"docs/plugins.md: the row of {name} says nothing of what it returns"
+
+
+def test_no_page_cites_a_path_of_one_machine():
+    found = [f"{page.relative_to(REPO)}:{number}: {line.strip()[:100]}"
+             for page in [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+             for number, line in enumerate(page.read_text(encoding="utf-8").splitlines(), 1)
+             if MACHINE_PATH.search(line)]
+    assert not found, found
