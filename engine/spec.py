@@ -64,10 +64,24 @@ def load_spec(path: str | Path) -> GraphSpec:
     try:
         text = read_text_limited(path, 4 * MB, "graph file")
     except FileNotFoundError:
-        raise GraphError("no such graph file", file=name) from None
+        raise GraphError("no such graph file" + _shipped_hint(path), file=name) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise GraphError(f"cannot read graph file: {exc}", file=name) from None
     return parse_spec(text, name)
+
+
+def _shipped_hint(path: Path) -> str:
+    """When `path` names a shipped graph (`webcam_rig_vmc`, graphs/demo.yaml outside a checkout): how to get it."""
+    from facegraph.engine.samples import shipped_graphs
+
+    try:
+        names = shipped_graphs()
+    except (ModuleNotFoundError, OSError):   # a bare checkout on sys.path without the package installed
+        return ""
+    if path.stem not in names:
+        return ""
+    return (f" ('{path.stem}' is a shipped graph: `facegraph init DIR` copies the samples, then run "
+            f"`facegraph run graphs/{path.stem}.yaml` in DIR)")
 
 
 def parse_spec(text: str, file: str = "<graph>") -> GraphSpec:
