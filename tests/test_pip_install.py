@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -17,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+from tests.support import REPO
 
 pytestmark = pytest.mark.requires_model
 
@@ -26,8 +27,14 @@ pytestmark = pytest.mark.requires_model
 def venv(tmp_path_factory) -> Path:
     """A fresh venv with only the built wheel installed; returns its bin folder."""
     root = tmp_path_factory.mktemp("pip-user")
+    source = root / "source"   # the tracked files only, as a clean clone has them (no stale build/ folder)
+    listed = subprocess.run(["git", "ls-files", "-z"], cwd=REPO, capture_output=True, text=True, check=True).stdout
+    for name in filter(None, listed.split("\0")):
+        if (REPO / name).is_file():
+            (source / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(REPO / name, source / name)
     wheels = root / "wheels"
-    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(wheels), str(REPO)],
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(wheels), str(source)],
                            capture_output=True, text=True)
     assert built.returncode == 0, built.stderr[-2000:]
     wheel = next(wheels.glob("facegraph-*.whl"))

@@ -15,6 +15,7 @@ still, VIDEO: a stream in which state such as a neutral estimate may carry over)
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import ClassVar
@@ -39,6 +40,17 @@ class FaceInput:
     landmarks: FaceLandmarks | None = None
     detection: Face | None = None
     image_size: tuple[int, int] = (0, 0)   # (width, height)
+
+    @property
+    def box(self) -> tuple[float, float, float, float] | None:
+        """[x0, y0, x1, y1] in pixels: the detection's box, else the landmarks' bounding box."""
+        if self.detection is not None:
+            return tuple(self.detection.box.tolist())
+        if self.landmarks is not None and len(self.landmarks.points):
+            points = self.landmarks.points
+            return (float(points[:, 0].min()), float(points[:, 1].min()),
+                    float(points[:, 0].max()), float(points[:, 1].max()))
+        return None
 
     @property
     def track_id(self) -> int:
@@ -116,6 +128,15 @@ def faces_of(regressor_cls: type[Regressor], packets: dict) -> tuple[list[FaceIn
     return [FaceInput(frame, None, f, value.image_size) for f in value.faces], value.image_size
 
 
+def with_box(expression: FaceExpression, face: FaceInput) -> FaceExpression:
+    """The face's image box in meta["box"] (where it is in the frame: mapper seats, `face: largest`),
+    unless the regressor put one there."""
+    box = face.box
+    if box is None or "box" in expression.meta:
+        return expression
+    return dataclasses.replace(expression, meta={**expression.meta, "box": box})
+
+
 def regressor_node(regressor_cls: type[Regressor]) -> type[Node]:
     """The graph node `regressor.<name>` that runs `regressor_cls` on every face of every frame."""
     docs = {"frame": "image: BGR, gray or BGRA uint8",
@@ -149,7 +170,7 @@ def regressor_node(regressor_cls: type[Regressor]) -> type[Node]:
 
         def process(self, packets):
             inputs, size = faces_of(regressor_cls, packets)
-            faces = tuple(self.model.run(face) for face in inputs)
+            faces = tuple(with_box(self.model.run(face), face) for face in inputs)
             return Expression(faces, regressor_cls.set_name(self.config), size)
 
         def close(self) -> None:

@@ -1,14 +1,12 @@
 """The mapper node contract: one face's Expression in, the rig's Weights out, every frame.
 
-A mapper picks one face per frame (config `face`: `largest`, `first`, or a track id) and
-emits one Weights per input packet. A frame without that face gives Weights with
+A mapper picks one face per frame (config `face`: a seat, `largest`, `left` or `right`, that
+keeps its performer from frame to frame (seats.py), `first`, or a track id) and emits one
+Weights per input packet. A frame without that face gives Weights with
 `face=False` (all zeros), which filter.hold eases from. Subclasses implement
 `map_face(face) -> values` and set `self.names` (the output names) in `open`.
 The Weights carry the mapped face's head pose and its gaze (from the eyeLook* scores, see
 plugins/mappers/gaze.py), so sinks can send them.
-
-"largest" ranks faces by meta["box"] area, else meta["scale"], else nearness of the pose
-translation (smallest |z|); with none of these it is the first face.
 """
 
 from __future__ import annotations
@@ -24,41 +22,18 @@ from facegraph.values.ports import EXPRESSION, WEIGHTS
 from facegraph.values.weights import Weights
 
 from facegraph.plugins.mappers.gaze import GazeReader
+from facegraph.plugins.mappers.seats import SEATS, Seat
 
 
 def _face_choice(value) -> str | None:
-    if isinstance(value, int) or value in ("largest", "first"):
+    if isinstance(value, int) or value in ("first", *SEATS):
         return None
-    return f"expected largest, first or a track id (int), found {value!r}"
+    return f"expected largest, left, right, first or a track id (int), found {value!r}"
 
 
-FACE_FIELD = Field((str, int), "largest", "which face to map: largest, first, or a track id", check=_face_choice)
-
-
-def face_size(face: FaceExpression) -> float:
-    """A size to rank faces by for `face: largest` (bigger = nearer the camera)."""
-    box = face.meta.get("box") if face.meta else None
-    if box is not None:
-        x0, y0, x1, y1 = (float(v) for v in box)
-        return max(0.0, x1 - x0) * max(0.0, y1 - y0)
-    scale = face.meta.get("scale") if face.meta else None
-    if scale is not None:
-        return float(scale)
-    if face.pose is not None:
-        return 1.0 / (1e-6 + abs(float(face.pose.translation[2])))
-    return 0.0
-
-
-def pick_face(expression: Expression, choice: str | int) -> FaceExpression | None:
-    """The face a mapper maps this frame, or None."""
-    faces = expression.faces
-    if not faces:
-        return None
-    if choice == "first":
-        return faces[0]
-    if choice == "largest":
-        return max(faces, key=face_size) if len(faces) > 1 else faces[0]
-    return next((f for f in faces if f.track_id == choice), None)
+FACE_FIELD = Field((str, int), "largest", "which face to map: largest, left or right (a seat that keeps its performer "
+                                          "across frames and takes them back after a loss), first, or a track id",
+                   check=_face_choice)
 
 
 class Mapper(Node):
@@ -84,7 +59,10 @@ class Mapper(Node):
         if not isinstance(expression, Expression):
             raise ValueError(f"expected an Expression, found {type(expression).__name__}")
         names, map_face = self.current()
-        face = pick_face(expression, self.config.face)
+        seat = self.__dict__.get("_seat")
+        if seat is None:
+            seat = self.__dict__.setdefault("_seat", Seat(self.config.face))
+        face = seat.pick(expression)
         if face is None:
             return Weights(names, np.zeros(len(names), np.float32), face=False)
         reader = self.__dict__.get("_gaze")

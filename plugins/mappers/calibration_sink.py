@@ -21,7 +21,8 @@ from facegraph.values.face import Expression
 from facegraph.values.ports import EXPRESSION
 from facegraph.plugins.calibration import store as store
 from facegraph.plugins.mappers import adapt, calibration
-from facegraph.plugins.mappers.base import FACE_FIELD, column_index, pick_face
+from facegraph.plugins.mappers.base import FACE_FIELD, column_index
+from facegraph.plugins.mappers.seats import Seat
 from facegraph.plugins.mappers.mapper_files import MapperFileError
 from facegraph.plugins.mappers.poses import Pose, poses_for
 from facegraph.plugins.mappers.routine import Routine
@@ -85,7 +86,7 @@ class CalibrationSession:
     def __init__(self, name: str, model: str, rig: str = "", folder: str = "", poses: list[str] = (),
                  countdown: float = 2.0, hold: float = 2.0, retries: int = 1, face="largest",
                  trigger=None, say=lambda text: None):
-        self.name, self.model_path, self.face, self.say = name, model, face, say
+        self.name, self.model_path, self.seat, self.say = name, model, Seat(face), say
         model_proto, digest, self.solve = load_mapper_model(model)
         self.identity = calibration.identity(model_proto, digest)
         meta = {p.key: p.value for p in model_proto.metadata_props}
@@ -107,7 +108,7 @@ class CalibrationSession:
         expression = packet.value
         if not isinstance(expression, Expression):
             raise ValueError(f"expected an Expression, found {type(expression).__name__}")
-        face = pick_face(expression, self.face)
+        face = self.seat.pick(expression)
         values = meta = None
         if face is not None:
             if face.names not in self.columns:
