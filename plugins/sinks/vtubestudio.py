@@ -89,7 +89,11 @@ def parameters(weights, scores: dict[str, float] | None, neutral_distance: float
     out = dict(REST)
     if pose is not None:
         x, y, z = (float(v) for v in pose.translation)
-        out.update(FaceAngleX=pose.yaw, FaceAngleY=-pose.pitch, FaceAngleZ=pose.roll,
+        # Live2D's ParamAngleX and ParamAngleZ are both "+ toward the screen's right" (Cubism standard
+        # parameters): + yaw (the subject's left) turns the model to its own left, and a tilt toward the
+        # subject's left shoulder is - roll, so Z takes -roll: the model turns and tilts to the same side
+        # as the performer (filter.mirror before the sink makes both a mirror image). Tested on renders.
+        out.update(FaceAngleX=pose.yaw, FaceAngleY=-pose.pitch, FaceAngleZ=-pose.roll,
                    FacePositionX=x, FacePositionY=y, FacePositionZ=neutral_distance - abs(z))
     gaze = weights.gaze
     if gaze is not None:
