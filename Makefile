@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # extras installed into .venv; CI adds ray (.ci/run): `make test EXTRAS=test,ray`
 EXTRAS ?= test
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench blender clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,5 +28,14 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/engine.py
 
+# Blender as a Python module (bpy 4.5 LTS, 373 MB) in its own venv: bpy pins numpy below 2, which the
+# core's OpenCV and LiteRT cannot share. sink.blender finds it (docs/blender.md); CI makes it.
+BLENDER_VENV := .venv-blender
+blender: $(BLENDER_VENV)/.installed
+$(BLENDER_VENV)/.installed:
+	$(PYTHON) -m venv $(BLENDER_VENV)
+	$(BLENDER_VENV)/bin/pip install --quiet 'bpy==4.5.18'
+	touch $@
+
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) $(BLENDER_VENV) out

@@ -12,6 +12,7 @@ nav:
   - Stage 1: stage1.md
   - Filters: filters.md
   - I/O: io.md
+  - Blender: blender.md
   - Live preview: preview.md
   - Calibrate to your face: calibration.md
   - Rigs and mappers: rigs-and-mappers.md

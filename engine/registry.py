@@ -20,7 +20,7 @@ from facegraph.engine.ports import PortType, port_type_named, register_port_type
 # whose __init__.py implements that family's hooks (node types, regressors, port types, models,
 # commands), registered exactly like third-party plugins.
 BUILTIN_PLUGINS: tuple[str, ...] = ("facegraph.engine.cli", "facegraph.values") + tuple(f"facegraph.plugins.{family}" for family in (
-    "sources", "util", "sinks", "face", "filters", "mappers", "preview", "net", "training",
+    "sources", "util", "sinks", "face", "filters", "mappers", "preview", "net", "training", "blender",
 ))
 
 ENTRY_POINT_GROUP = "facegraph"
