@@ -67,8 +67,28 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _import_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("blend", metavar="CHARACTER.blend", help="the Blender file holding the character")
+    parser.add_argument("--object", required=True, help="the mesh object with the shape keys (e.g. Face)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="folder for rig.yaml and the glTF")
+
+
+def _import(args: argparse.Namespace) -> int:
+    from facegraph.plugins.blender.rig_import import import_rig
+    from facegraph.plugins.rigs.rig import load_rig
+
+    path = import_rig(args.blend, args.object, args.out)
+    rig = load_rig(path)
+    geometry = rig.geometry()
+    print(f"wrote {path}: rig '{rig.name}', {len(rig.names)} shapes, {len(geometry.neutral)} vertices, "
+          f"{len(geometry.triangles)} triangles (next: facegraph rig render {path} -o neutral.png)")
+    return 0
+
+
 ACTIONS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {
     "render": ("render a rig at given blendshape weights to an image", _render_arguments, _render),
+    "import": ("a rig from a Blender object's shape keys (needs a Blender: docs/blender.md)", _import_arguments,
+               _import),
     "train": ("train a rig mapper (stage 2) on renders of the rig read by stage 1", train_actions.train_arguments,
               train_actions.train),
     "eval": ("held-out MAE of a mapper on fresh renders through the full image pipeline",
