@@ -46,7 +46,7 @@ from facegraph.plugins.net.maya_port import CommandPort, pack_commands, weight_c
 from facegraph.plugins.sinks.osc import OscSink  # noqa: E402
 from facegraph.plugins.net.wire import decode_message, encode_packet  # noqa: E402
 from tests.fakes.maya_server import FakeMayaServer  # noqa: E402
-from tests.plugins.test_osc import ARKIT  # noqa: E402
+from tests.support import ARKIT  # noqa: E402
 
 
 def rate(count: int, seconds: float) -> float:
@@ -73,9 +73,9 @@ def bench_osc(frames: int) -> dict:
     start = time.perf_counter()
     for _ in range(frames):
         for gram in node.datagrams(w):
-            node.sock.sendto(gram, node.address)
+            node.peer.send(gram)
     node_s = time.perf_counter() - start
-    node.sock.close()
+    node.close()
 
     client = SimpleUDPClient("127.0.0.1", port)
     start = time.perf_counter()
@@ -104,7 +104,7 @@ def bench_osc(frames: int) -> dict:
 # --- Live Link Face / iFacialMocap -----------------------------------------------------------------
 def weights52_posed() -> Weights:
     from facegraph.values.face import Gaze
-    from tests.plugins.filter_support import pose
+    from tests.support.filters import pose
 
     w = weights52()
     return Weights(w.names, w.values, True, {}, pose(12.0, -5.0, 3.0), Gaze(4.0, 2.0, 3.0, 2.0))

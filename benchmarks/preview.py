@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))  # tests.plugins.preview_support
+sys.path.insert(0, str(REPO))  # tests.support.preview
 
 from websockets.sync.client import connect  # noqa: E402
 
@@ -35,11 +35,10 @@ import numpy as np  # noqa: E402
 from facegraph.engine import Field, Output, Schema, Source  # noqa: E402
 from facegraph.engine.graph import build_graph  # noqa: E402
 from facegraph.engine.ports import FRAME  # noqa: E402
-from facegraph.values.ports import WEIGHTS
+from facegraph.values.ports import WEIGHTS  # noqa: E402
 from facegraph.engine.runtime import Runtime  # noqa: E402
 from facegraph.values.weights import Weights  # noqa: E402
-from tests.plugins.preview_support import wait_for  # noqa: E402
-from tests.plugins.test_preview_server import raw_websocket  # noqa: E402
+from tests.support.preview import raw_websocket, wait_for  # noqa: E402
 
 
 class Prebuilt(Source):

@@ -4,15 +4,13 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
 import pytest
 
 from facegraph.engine.cli.main import main as cli_main
-
-REPO = Path(__file__).resolve().parents[1]
+from tests.support import FACEGRAPH
 
 
 def pytest_configure(config):
@@ -67,8 +65,8 @@ def cli(capsys):
 
 
 def run_facegraph(*args: str, env: dict | None = None, timeout: float = 60, **kwargs) -> subprocess.CompletedProcess:
-    """Run the installed `facegraph` console script as a real subprocess."""
-    exe = Path(sys.executable).with_name("facegraph")
+    """Run the installed `facegraph` console script as a real subprocess (tests.support.start_facegraph: in the
+    background)."""
     full_env = dict(os.environ, **(env or {}))
-    return subprocess.run([str(exe), *map(str, args)], capture_output=True, text=True, timeout=timeout,
+    return subprocess.run([str(FACEGRAPH), *map(str, args)], capture_output=True, text=True, timeout=timeout,
                           env=full_env, **kwargs)

@@ -1,12 +1,12 @@
 """Rules the docs keep: every hook the engine specifies is on the plugins page and the page names no hook that
-is gone (as datasette checks its plugin hooks against its docs); no page cites a path of one machine."""
+is gone (as datasette checks its plugin hooks against its docs); no page cites a path of one machine, nor a
+file of this repository that is not there (a module moved, a test renamed)."""
 
 import re
-from pathlib import Path
 
 from facegraph.engine import hookspecs
+from tests.support import REPO
 
-REPO = Path(__file__).resolve().parents[1]
 PLUGINS_PAGE = REPO / "docs" / "plugins.md"
 # a home folder, a checkout or virtualenv on someone's disk: what a reader's machine does not have
 MACHINE_PATH = re.compile(r"(/home/\w|/Users/\w|/root/|/work/|[A-Z]:\\Users|site-packages/|\.venv/lib/)")
@@ -34,3 +34,15 @@ def test_no_page_cites_a_path_of_one_machine():
              for number, line in enumerate(page.read_text(encoding="utf-8").splitlines(), 1)
              if MACHINE_PATH.search(line)]
     assert not found, found
+
+
+REPO_PATH = re.compile(r"(?<![\w/.~-])((?:tests|plugins|engine|values|graphs|benchmarks|docs)/[\w./-]+\.(?:py|yaml|md|json|onnx|gltf))")
+
+
+def test_every_repository_file_a_page_names_exists():
+    missing = [f"{page.relative_to(REPO)}:{number}: {path}"
+               for page in [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
+               for number, line in enumerate(page.read_text(encoding="utf-8").splitlines(), 1)
+               for path in REPO_PATH.findall(line)
+               if "..." not in path and not (REPO / path).exists()]
+    assert not missing, missing

@@ -12,8 +12,8 @@ import pytest
 
 from facegraph.engine.cli.reference import node_reference
 from facegraph.engine.registry import load_registry
+from tests.support import REPO
 
-REPO = Path(__file__).resolve().parents[1]
 REFERENCE = REPO / "docs" / "nodes-reference.md"
 
 

@@ -13,7 +13,6 @@ import os
 import resource
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -23,9 +22,9 @@ import pytest
 from facegraph.engine import build_graph
 from facegraph.engine.testing import TESTING_TYPES
 from facegraph.values.weights import Weights
+from tests.support import FACEGRAPH
 
 NAMES = [f"s{i:02d}" for i in range(20)]
-FACEGRAPH = Path(sys.executable).with_name("facegraph")
 
 
 def graph_file(tmp_path: Path, sink: dict, mode: str, count: int, fps: float) -> Path:

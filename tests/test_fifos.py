@@ -22,11 +22,10 @@ def test_a_fifo_as_a_video_path_is_one_line(cli, write_graph, tmp_path):
 
 
 def test_a_fifo_as_rig_render_weights_is_one_line(cli, tmp_path):
-    from pathlib import Path
+    from tests.support import FACS50
 
     os.mkfifo(tmp_path / "w.json")
-    rig = Path(__file__).resolve().parents[1] / "graphs/rigs/facs50/rig.yaml"
-    code, _, err = cli("rig", "render", rig, "--weights", tmp_path / "w.json", "-o", tmp_path / "x.png")
+    code, _, err = cli("rig", "render", FACS50, "--weights", tmp_path / "w.json", "-o", tmp_path / "x.png")
     assert code != 0 and "w.json: cannot read: not a regular file" in err
 
 

@@ -1,12 +1,11 @@
 """Every graph shipped in graphs/ validates (CI runs this on a clean checkout)."""
 
-from pathlib import Path
-
 import pytest
 
 from facegraph.engine import load_graph
+from tests.support import REPO
 
-GRAPHS = sorted((Path(__file__).resolve().parents[1] / "graphs").rglob("*.yaml"))
+GRAPHS = sorted((REPO / "graphs").rglob("*.yaml"))
 GRAPHS = [g for g in GRAPHS if "rigs" not in g.parts]
 
 
@@ -16,7 +15,7 @@ def test_graph_validates(path):
 
 
 def test_demo_graph_runs(tmp_path):
-    demo = Path(__file__).resolve().parents[1] / "graphs" / "demo.yaml"
+    demo = REPO / "graphs" / "demo.yaml"
     out = tmp_path / "demo.jsonl"
     result = load_graph(demo, [f"out.path={out}"]).run()
     assert result.exit_code == 0

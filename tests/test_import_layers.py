@@ -5,7 +5,8 @@ import ast
 import subprocess
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from tests.support import REPO
+
 PACKAGES = {"engine": "facegraph.engine", "values": "facegraph.values", "plugins": "facegraph.plugins"}
 
 

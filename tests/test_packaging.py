@@ -1,9 +1,8 @@
 """The package layout that pyproject declares matches the folders on disk."""
 
 import tomllib
-from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from tests.support import REPO
 
 
 def test_every_subpackage_is_listed_in_pyproject():

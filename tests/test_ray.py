@@ -23,8 +23,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.conftest import REPO, run_facegraph
-from tests.engine.batch_support import DETERMINISTIC, GRAPH, make_clips, outputs, same_takes
+from tests.conftest import run_facegraph
+from tests.support import REPO, free_port, start_facegraph
+from tests.support.batch import DETERMINISTIC, GRAPH, make_clips, outputs, same_takes
 
 OBJECT_STORE = str(80 * 1024 * 1024)   # per node: small, the clips are a few hundred KB
 
@@ -36,12 +37,6 @@ def _require_ray():
         if os.environ.get("FACEGRAPH_REQUIRE_RAY"):
             pytest.fail("FACEGRAPH_REQUIRE_RAY is set but Ray is not installed: pip install -e '.[ray]'")
         pytest.skip("Ray is not installed (pip install 'facegraph[ray]')")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _wait_for_nodes(address: str, count: int, timeout: float = 90) -> None:
@@ -65,7 +60,7 @@ def cluster():
     temp = tempfile.mkdtemp(prefix="fgray-")     # short: Ray's socket paths must fit in 107 bytes
     worker_home = Path(temp) / "worker-home"
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0", FACEGRAPH_HOME=str(worker_home))
-    port = _free_port()
+    port = free_port(socket.SOCK_STREAM)
     address = f"127.0.0.1:{port}"
     common = ["--block", "--node-ip-address=127.0.0.1", "--num-cpus=1", f"--object-store-memory={OBJECT_STORE}",
               "--disable-usage-stats"]
@@ -143,27 +138,26 @@ def test_ray_batch_gives_the_local_engines_outputs(cluster, takes, tmp_path):
     assert (worker_home / "models" / "mediapipe-face-landmarker" / "face_landmarker.task").is_file()
 
 
-def _ray_task_pids() -> list[int]:
-    """Ray worker processes running a batch task right now (Ray titles them ray::<function>)."""
-    listing = subprocess.run(["ps", "-eo", "pid=,args="], capture_output=True, text=True).stdout
-    return [int(line.split()[0]) for line in listing.splitlines() if line.split()[1:2] == ["ray::_ray_task"]]
+def _kill_one(title: str, run: subprocess.Popen, timeout: float = 120) -> int | None:
+    """SIGKILL the first process titled `title` seen while `run` runs (Ray titles a worker by what it runs now:
+    ray::<function> or ray::<Actor.method>); its pid, or None when none showed up within `timeout`."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and run.poll() is None:
+        listing = subprocess.run(["ps", "-eo", "pid=,args="], capture_output=True, text=True).stdout
+        pids = [int(line.split()[0]) for line in listing.splitlines() if line.split()[1:2] == [title]]
+        if pids:
+            os.kill(pids[0], signal.SIGKILL)
+            return pids[0]
+        time.sleep(0.02)
+    return None
 
 
 def test_a_worker_killed_mid_batch_is_retried_and_every_output_written_once(cluster, takes, tmp_path):
     address, _ = cluster
     clips, local = takes
-    exe = Path(sys.executable).with_name("facegraph")
-    batch = subprocess.Popen([str(exe), "batch", str(GRAPH), "--inputs", str(clips[0].parent / "*.avi"), "--out",
-                              str(tmp_path / "out"), "--engine", "ray", "--address", address, "--quiet",
-                              *DETERMINISTIC], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    killed = None
-    deadline = time.monotonic() + 120
-    while killed is None and time.monotonic() < deadline and batch.poll() is None:
-        pids = _ray_task_pids()
-        if pids:
-            os.kill(pids[0], signal.SIGKILL)
-            killed = pids[0]
-        time.sleep(0.02)
+    batch = start_facegraph("batch", GRAPH, "--inputs", clips[0].parent / "*.avi", "--out", tmp_path / "out",
+                            "--engine", "ray", "--address", address, "--quiet", *DETERMINISTIC, cwd=REPO)
+    killed = _kill_one("ray::_ray_task", batch)           # a worker running a batch task
     _, err = batch.communicate(timeout=180)
     assert killed is not None, "no Ray task was seen running to kill"
     assert batch.returncode == 0, err
@@ -233,20 +227,9 @@ def test_rig_train_on_ray_builds_the_local_data_set(cluster, local_data, tmp_pat
 
 def test_a_render_actor_killed_mid_data_set_is_replaced_and_the_data_set_unchanged(cluster, local_data, tmp_path):
     address, _ = cluster
-    exe = Path(sys.executable).with_name("facegraph")
-    train = subprocess.Popen([str(exe), *map(str, TRAIN), "--out", str(tmp_path / "m.onnx"), "--save-data",
-                              str(tmp_path / "r.npz"), "--engine", "ray", "--address", address], cwd=REPO,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    killed = None
-    deadline = time.monotonic() + 120
-    while killed is None and time.monotonic() < deadline and train.poll() is None:
-        listing = subprocess.run(["ps", "-eo", "pid=,args="], capture_output=True, text=True).stdout
-        rendering = [int(line.split()[0]) for line in listing.splitlines()
-                     if line.split()[1:2] == ["ray::RenderActor.render"]]   # an actor inside a chunk
-        if rendering:
-            os.kill(rendering[0], signal.SIGKILL)
-            killed = rendering[0]
-        time.sleep(0.02)
+    train = start_facegraph(*TRAIN, "--out", tmp_path / "m.onnx", "--save-data", tmp_path / "r.npz",
+                            "--engine", "ray", "--address", address, cwd=REPO)
+    killed = _kill_one("ray::RenderActor.render", train)   # an actor inside a chunk
     _, err = train.communicate(timeout=240)
     assert killed is not None, "no render actor was seen rendering to kill"
     assert train.returncode == 0, err
@@ -266,7 +249,7 @@ def test_no_address_starts_a_cluster_of_this_run_only(takes, tmp_path):
 def test_an_address_where_no_cluster_answers_is_one_line(tmp_path, cli, takes, monkeypatch):
     _require_ray()
     clips, _ = takes
-    port = _free_port()   # nothing listens there
+    port = free_port(socket.SOCK_STREAM)   # nothing listens there
     code, out, err = cli("batch", GRAPH, "--inputs", clips[0], "--out", tmp_path / "o", "--engine", "ray",
                          "--address", f"127.0.0.1:{port}")
     assert (code, out, err) == (1, "", f"facegraph: --address 127.0.0.1:{port}: no Ray cluster answers there "

@@ -14,12 +14,13 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.support import REPO
+
 LOCAL = REPO / ".venv-blender" / ("Scripts/python.exe" if sys.platform == "win32" else "bin/python")
 
 
 @pytest.fixture(scope="session")
-def blender(monkeypatch_session=None) -> Path:
+def blender() -> Path:
     named = os.environ.get("FACEGRAPH_BLENDER") or (str(LOCAL) if LOCAL.is_file() else shutil.which("blender"))
     if not named:
         if os.environ.get("FACEGRAPH_REQUIRE_BLENDER"):

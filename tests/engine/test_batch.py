@@ -3,20 +3,30 @@
 import json
 import os
 import signal
-import subprocess
 import sys
 import time
 
 import pytest
 
-from tests.conftest import REPO, run_facegraph
-
-from .batch_support import DETERMINISTIC, GRAPH, make_clips, outputs
+from tests.conftest import run_facegraph
+from tests.support import REPO, start_facegraph
+from tests.support.batch import DETERMINISTIC, GRAPH, make_clips, outputs
 
 
 @pytest.fixture(scope="module")
 def clips(tmp_path_factory):
     return make_clips(tmp_path_factory.mktemp("clips"), 3, 6)
+
+
+@pytest.fixture
+def batch_graph(write_graph):
+    """Write a graph for batch: `src` (the source.video batch points at each input), then `nodes` (YAML flow maps)."""
+
+    def write(*nodes: str, name: str = "graph.yaml"):
+        listed = "".join(f"  - {node}\n" for node in ("{id: src, type: source.video, config: {path: x.avi}}", *nodes))
+        return write_graph(f"version: 1\nnodes:\n{listed}", name)
+
+    return write
 
 
 def test_batch_writes_one_take_per_input_like_run_and_a_report(clips, tmp_path):
@@ -67,11 +77,9 @@ def test_a_second_run_skips_finished_inputs_and_redoes_a_missing_one(clips, tmp_
 def test_a_killed_batch_leaves_no_half_take_under_a_final_name(tmp_path):
     long_clip = make_clips(tmp_path / "long", 1, 240)[0]
     out = tmp_path / "out"
-    exe = os.path.join(os.path.dirname(sys.executable), "facegraph")
     # flush_interval 0: the take's rows reach the temporary file as they are written
-    batch = subprocess.Popen([exe, "batch", str(GRAPH), "--inputs", str(long_clip), "--out", str(out), "--workers", "1",
-                              "--set", "take.flush_interval=0", *DETERMINISTIC, "--quiet"], cwd=REPO,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    batch = start_facegraph("batch", GRAPH, "--inputs", long_clip, "--out", out, "--workers", "1",
+                            "--set", "take.flush_interval=0", *DETERMINISTIC, "--quiet", cwd=REPO)
     partial = out / ".facegraph-batch" / "take0" / "take0.csv"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and (not partial.is_file() or partial.read_text().count("\n") < 5):
@@ -89,17 +97,12 @@ def test_a_killed_batch_leaves_no_half_take_under_a_final_name(tmp_path):
     assert not (out / ".facegraph-batch").exists()
 
 
-def test_two_file_sinks_name_outputs_by_node(clips, tmp_path, write_graph, cli):
-    graph = write_graph("""
-        version: 1
-        nodes:
-          - {id: src, type: source.video, config: {path: x.avi}}
-          - {id: mesh, type: landmarks.facemesh, inputs: {frame: src.frame}}
-          - {id: expr, type: regressor.blendshapes, inputs: {landmarks: mesh.landmarks}}
-          - {id: rig, type: mapper.rename, inputs: {expression: expr.expression}, config: {preset: arkit}}
-          - {id: take, type: sink.csv, inputs: {weights: rig.weights}, config: {path: take.csv}}
-          - {id: log, type: sink.jsonl, inputs: {in: expr.expression}}
-        """)
+def test_two_file_sinks_name_outputs_by_node(clips, tmp_path, batch_graph, cli):
+    graph = batch_graph("{id: mesh, type: landmarks.facemesh, inputs: {frame: src.frame}}",
+                        "{id: expr, type: regressor.blendshapes, inputs: {landmarks: mesh.landmarks}}",
+                        "{id: rig, type: mapper.rename, inputs: {expression: expr.expression}, config: {preset: arkit}}",
+                        "{id: take, type: sink.csv, inputs: {weights: rig.weights}, config: {path: take.csv}}",
+                        "{id: log, type: sink.jsonl, inputs: {in: expr.expression}}")
     code, _, err = cli("batch", graph, "--inputs", clips[0], "--out", tmp_path / "out", "--quiet")
     assert code == 0, err
     assert sorted(outputs(tmp_path / "out")) == ["take0.log.jsonl", "take0.take.csv"]
@@ -124,13 +127,8 @@ def test_bad_batch_arguments_are_one_line_before_any_work(clips, tmp_path, cli, 
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
 
 
-def test_graphs_batch_cannot_drive_are_refused_by_name(tmp_path, write_graph, cli, clips):
-    no_sink = write_graph("""
-        version: 1
-        nodes:
-          - {id: src, type: source.video, config: {path: x.avi}}
-          - {id: out, type: sink.null, inputs: {in: src.frame}}
-        """, "no_sink.yaml")
+def test_graphs_batch_cannot_drive_are_refused_by_name(tmp_path, write_graph, batch_graph, cli, clips):
+    no_sink = batch_graph("{id: out, type: sink.null, inputs: {in: src.frame}}", name="no_sink.yaml")
     code, _, err = cli("batch", no_sink, "--inputs", clips[0], "--out", tmp_path / "o")
     assert code == 1 and err == (f"facegraph: {no_sink}: batch needs a sink that writes a file (sink.csv, sink.jsonl); "
                                  "this graph writes none, so there would be nothing to keep\n")
@@ -158,17 +156,12 @@ def test_engine_ray_without_ray_names_the_extra(monkeypatch, cli, clips, tmp_pat
     assert not (tmp_path / "o").exists()
 
 
-def test_input_names_that_would_hit_the_report_or_hide_as_links_are_said(clips, tmp_path, cli, write_graph, caplog):
+def test_input_names_that_would_hit_the_report_or_hide_as_links_are_said(clips, tmp_path, cli, batch_graph, caplog):
     """`batch-report.mp4` writing batch-report.json overwrote the report; a link to an input was dropped unsaid."""
     import logging
     import shutil
 
-    graph = write_graph("""
-        version: 1
-        nodes:
-          - {id: src, type: source.video, config: {path: x.avi}}
-          - {id: log, type: sink.jsonl, inputs: {in: src.frame}, config: {path: frames.json}}
-        """)
+    graph = batch_graph("{id: log, type: sink.jsonl, inputs: {in: src.frame}, config: {path: frames.json}}")
     named = tmp_path / "in"
     named.mkdir()
     shutil.copy(clips[0], named / "batch-report.avi")
@@ -189,7 +182,7 @@ def test_input_names_that_would_hit_the_report_or_hide_as_links_are_said(clips, 
 def test_an_input_with_a_hash_in_its_name_is_read_as_named(tmp_path, cli):
     import shutil
 
-    from tests.engine.batch_support import make_clips as clips_in
+    from tests.support.batch import make_clips as clips_in
 
     source = clips_in(tmp_path / "made", 1, 4)[0]
     takes = tmp_path / "takes"
@@ -206,10 +199,8 @@ def test_a_batch_stopped_by_a_signal_leaves_no_worker_running_and_no_traceback(t
     """SIGTERM printed a traceback; after either, the pool's workers ran their takes on and died on a broken pipe."""
     clips = make_clips(tmp_path / "long", 2, 600)
     out = tmp_path / "out"
-    exe = os.path.join(os.path.dirname(sys.executable), "facegraph")
-    batch = subprocess.Popen([exe, "batch", str(GRAPH), "--inputs", str(tmp_path / "long" / "*"), "--out", str(out),
-                              "--workers", "2", "--set", "take.flush_interval=0", *DETERMINISTIC, "--quiet"], cwd=REPO,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    batch = start_facegraph("batch", GRAPH, "--inputs", tmp_path / "long" / "*", "--out", out, "--workers", "2",
+                            "--set", "take.flush_interval=0", *DETERMINISTIC, "--quiet", cwd=REPO)
     deadline = time.monotonic() + 60
     partial = [out / ".facegraph-batch" / f"take{i}" / f"take{i}.csv" for i in range(2)]
     while time.monotonic() < deadline and not all(p.is_file() and p.read_text().count("\n") > 3 for p in partial):

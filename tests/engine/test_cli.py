@@ -2,12 +2,10 @@
 
 import json
 import signal
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 from tests.conftest import run_facegraph
+from tests.support import start_facegraph
 
 LIVE_FOREVER = """\
 version: 1
@@ -21,9 +19,7 @@ nodes:
 def start_forever(write_graph, tmp_path):
     out = tmp_path / "out.jsonl"
     path = write_graph(LIVE_FOREVER.replace("OUT", str(out)))
-    exe = Path(sys.executable).with_name("facegraph")
-    proc = subprocess.Popen([str(exe), "run", str(path), "--stats-json", str(tmp_path / "stats.json")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = start_facegraph("run", path, "--stats-json", tmp_path / "stats.json")
     deadline = time.monotonic() + 20
     while (not out.exists() or out.stat().st_size < 200) and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -132,12 +128,7 @@ def test_version_is_the_installed_package_version(cli, capsys):
 
 def test_a_closed_pipe_is_not_a_traceback():
     """`facegraph describe X | head -1`: the reader leaves early; no BrokenPipeError, exit 0."""
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    exe = Path(sys.executable).with_name("facegraph")
-    proc = subprocess.Popen([str(exe), "describe", "sink.osc"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = start_facegraph("describe", "sink.osc", text=False)
     proc.stdout.close()                       # the reader is gone before the first line is written
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 0 and b"Traceback" not in err and b"BrokenPipe" not in err, err.decode()

@@ -10,8 +10,8 @@ from facegraph.engine import models
 from facegraph.plugins.face.mediapipe.bundle import MODEL_NAME
 from facegraph.engine.ports import port_type_named
 from facegraph.engine.registry import BUILTIN_PLUGINS, PluginError, load_registry
-from tests.conftest import REPO, run_facegraph
-from tests.support import make_plugin_dist
+from tests.conftest import run_facegraph
+from tests.support import REPO, make_plugin_dist
 
 COMMAND_PLUGIN = """\
 from facegraph.engine.cli.commands import Command

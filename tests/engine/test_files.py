@@ -53,22 +53,16 @@ def test_every_loader_refuses_dev_zero_in_one_line(kind, tmp_path):
     from facegraph.plugins.rigs.rig import load_rig
 
     zero = "/dev/zero"
-    if kind == "graph":
-        with pytest.raises(GraphError, match="not a regular file"):
-            load_spec(zero)
-    elif kind == "rig":
-        with pytest.raises(FacegraphError, match="not a regular file"):
-            load_rig(zero)
-    elif kind == "onnx":
-        with pytest.raises(MapperFileError, match="not a regular file"):
-            load_onnx_mapper(zero)
-    elif kind == "json":
-        with pytest.raises(MapperFileError, match="not a regular file"):
-            load_linear(zero)
-    else:
-        os.symlink(zero, tmp_path / "zero.json")
-        with pytest.raises(calibration_store.CalibrationFileError, match="not a regular file"):
-            calibration_store.load(tmp_path, "zero")
+    error, load = {"graph": (GraphError, lambda: load_spec(zero)),
+                   "rig": (FacegraphError, lambda: load_rig(zero)),
+                   "onnx": (MapperFileError, lambda: load_onnx_mapper(zero)),
+                   "json": (MapperFileError, lambda: load_linear(zero)),
+                   "calibration": (calibration_store.CalibrationFileError,
+                                   lambda: calibration_store.load(tmp_path, "zero"))}[kind]
+    if kind == "calibration":
+        os.symlink(zero, tmp_path / "zero.json")       # a calibration is read by name from its folder
+    with pytest.raises(error, match="not a regular file"):
+        load()
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="no /dev/zero")

@@ -136,7 +136,7 @@ def test_cli_list_install_verify_path(store, cli):
 
 
 def test_a_graph_needing_a_missing_model_exits_1_naming_the_command(tmp_path, monkeypatch, cli):
-    from tests.conftest import REPO
+    from tests.support import REPO
 
     monkeypatch.setenv(models.HOME_ENV, str(tmp_path / "empty-home"))
     monkeypatch.setattr(models, "_verified", set())

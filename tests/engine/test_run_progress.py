@@ -5,7 +5,6 @@ import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -14,6 +13,7 @@ from facegraph.engine.run_progress import RunProgress
 from facegraph.engine.stats import NodeStats
 from facegraph.engine.testing import ListSource
 from facegraph.plugins.sources.sine import SineSource
+from tests.support import FACEGRAPH
 
 SINE_GRAPH = """
 version: 1
@@ -81,9 +81,8 @@ def run_in_terminal(*args):
     """Run the facegraph console script with stderr on a pseudo-terminal; returns (code, what it wrote)."""
     import pty
 
-    exe = Path(sys.executable).with_name("facegraph")
     controller, terminal = pty.openpty()
-    proc = subprocess.Popen([str(exe), *map(str, args)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+    proc = subprocess.Popen([str(FACEGRAPH), *map(str, args)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                             stderr=terminal)
     os.close(terminal)
     chunks = []

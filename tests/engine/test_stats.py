@@ -8,7 +8,7 @@ from facegraph.engine.packet import Packet
 from facegraph.engine.stats import GraphStats, LatencyRecorder, NodeStats
 from facegraph.engine.testing import TESTING_TYPES, run_graph, source
 from facegraph.values.weights import Weights
-from tests.plugins.iohelpers import write_video
+from tests.support.video import write_video
 
 
 def e2e(spec):

@@ -105,19 +105,14 @@ def test_cycle(cli, write_graph):
     check_error(cli, path, "cycle in the graph", "a -> b -> a")
 
 
-def test_unknown_config_key(cli, write_graph):
-    path = write_graph(SINE_TO_NULL.replace("{count: 3}", "{count: 3, frq: 2}"))
-    check_error(cli, path, "node 'sine'", "config 'frq': unknown key; did you mean 'freq'?")
-
-
-def test_wrong_config_type(cli, write_graph):
-    path = write_graph(SINE_TO_NULL.replace("{count: 3}", "{count: three}"))
-    check_error(cli, path, "node 'sine'", "config 'count': expected int, found str 'three'")
-
-
-def test_out_of_range_value(cli, write_graph):
-    path = write_graph(SINE_TO_NULL.replace("{count: 3}", "{count: 3, fps: -5}"))
-    check_error(cli, path, "node 'sine'", "config 'fps': expected a value >= 0, found -5")
+@pytest.mark.parametrize("config, message", [
+    pytest.param("{count: 3, frq: 2}", "config 'frq': unknown key; did you mean 'freq'?", id="unknown_key"),
+    pytest.param("{count: three}", "config 'count': expected int, found str 'three'", id="wrong_type"),
+    pytest.param("{count: 3, fps: -5}", "config 'fps': expected a value >= 0, found -5", id="out_of_range"),
+])
+def test_config_mistakes_name_the_node_and_field(cli, write_graph, config, message):
+    path = write_graph(SINE_TO_NULL.replace("{count: 3}", config))
+    check_error(cli, path, "node 'sine'", message)
 
 
 def test_bad_mode_and_unknown_top_level_key(cli, write_graph):

@@ -25,6 +25,8 @@ import threading
 import time
 from collections.abc import Mapping, Sequence
 
+from tests.fakes.restartable import Restartable
+
 RESP_TERM = b"\n\x00"
 _INDEXED = re.compile(r"^(w|weight)\[(\d+)\]$")
 
@@ -75,7 +77,7 @@ class FakeCmds:
         return str(name).partition(".")[0] in self.nodes
 
 
-class FakeMayaServer:
+class FakeMayaServer(Restartable):
     """A restartable fake command port (python mode, optional minimal MEL mode)."""
 
     def __init__(self, nodes: Mapping[str, Sequence[str]] | None = None, port: int = 0,
@@ -123,18 +125,6 @@ class FakeMayaServer:
                 except OSError:
                     pass
         self._conn = self._listener = None
-
-    def restart(self, down_for: float = 0.0) -> None:
-        self.stop()
-        if down_for:
-            time.sleep(down_for)
-        self.start()
-
-    def __enter__(self):
-        return self.start()
-
-    def __exit__(self, *exc):
-        self.stop()
 
     # --- serving -----------------------------------------------------------------------------
     def _serve(self) -> None:

@@ -15,7 +15,7 @@ import numpy as np
 
 from facegraph.plugins.rigs.render import Renderer
 
-from .maya_server import FakeCmds, FakeMayaServer
+from tests.fakes.maya_server import FakeCmds, FakeMayaServer
 
 
 class RenderingCmds(FakeCmds):

@@ -35,6 +35,8 @@ import uuid
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.server import ServerConnection, serve
 
+from tests.fakes.restartable import Restartable
+
 API_NAME, API_VERSION = "VTubeStudioPublicAPI", "1.0"
 DEFAULT_PARAMETERS = frozenset({
     "FacePositionX", "FacePositionY", "FacePositionZ", "FaceAngleX", "FaceAngleY", "FaceAngleZ",
@@ -50,7 +52,7 @@ def _reject_constant(name: str):
     raise ValueError(f"{name} is not JSON")  # NaN/Infinity: the API's JSON has no such numbers
 
 
-class FakeVTubeStudio:
+class FakeVTubeStudio(Restartable):
     def __init__(self, approve: bool = True, port: int = 0, wrong_token: str = "false", reply_delay: float = 0.0):
         self.approve, self.port, self.wrong_token, self.reply_delay = approve, port, wrong_token, reply_delay
         self.tokens: dict[str, tuple[str, str]] = {}
@@ -78,17 +80,6 @@ class FakeVTubeStudio:
             self._server.shutdown()
             self._thread.join(timeout=5)
             self._server = None
-
-    def restart(self, down_seconds: float = 0.0) -> None:
-        self.stop()
-        time.sleep(down_seconds)
-        self.start()
-
-    def __enter__(self):
-        return self.start()
-
-    def __exit__(self, *exc):
-        self.stop()
 
     # --- hooks ---------------------------------------------------------------------------------
     def revoke(self) -> None:

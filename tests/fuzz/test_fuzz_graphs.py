@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from hypothesis import given, strategies as st
 
 from facegraph.engine.errors import FacegraphError
 from facegraph.engine.graph import build_graph, load_graph
 from facegraph.engine.registry import load_registry
 
-from .support import FUZZ, bounded_memory, edits, mutate, no_hang
-
-REPO = Path(__file__).resolve().parents[2]
+from tests.support import REPO
+from tests.support.fuzz import FUZZ, bounded_memory, edits, mutate, no_hang
 GRAPHS = sorted((REPO / "graphs").glob("*.yaml"))
 REGISTRY = load_registry()
 TYPES = sorted(REGISTRY.types)

@@ -17,7 +17,7 @@ from facegraph.engine.errors import FacegraphError
 from facegraph.plugins.calibration.trigger import OscTrigger
 from facegraph.plugins.mappers.control import ControlServer
 
-from .support import FUZZ, no_hang
+from tests.support.fuzz import FUZZ, no_hang
 
 TRIGGER = "/facegraph/neutral"
 LOAD = "/facegraph/mapper/rig/load"

@@ -14,7 +14,7 @@ from facegraph.plugins.rigs.rig import load_rig
 
 from tests.support import FACS50 as RIG_FILE
 
-from .support import FUZZ, bounded_memory, edits, mutate, no_hang
+from tests.support.fuzz import FUZZ, bounded_memory, edits, mutate, no_hang
 
 FACS50 = RIG_FILE.parent   # the facs50 folder
 GLTF = json.loads((FACS50 / "facs50.gltf").read_text())

@@ -11,7 +11,7 @@ from hypothesis import given, strategies as st
 from facegraph.values.weights import Weights
 from facegraph.plugins.net.wire import WireError, decode_message, encode_packet
 
-from .support import FUZZ, no_hang
+from tests.support.fuzz import FUZZ, no_hang
 
 TYPES = ["Any", "Weights", "Frame", "Faces", "Landmarks", "Expression"]
 scalars = st.one_of(st.none(), st.booleans(), st.integers(-2**63, 2**64 - 1), st.floats(), st.text(max_size=20),

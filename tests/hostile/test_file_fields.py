@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.support import REPO
+
 pytestmark = [pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs on this system")]
 
 
@@ -20,7 +22,7 @@ def test_every_read_field_refuses_a_fifo_dev_zero_and_a_folder_in_one_line(tmp_p
     probe = Path(__file__).with_name("probe_file_fields.py")
     try:
         done = subprocess.run([sys.executable, str(probe), str(tmp_path)], capture_output=True, text=True,
-                              timeout=300, cwd=Path(__file__).resolve().parents[2])
+                              timeout=300, cwd=REPO)
         lines = done.stdout.splitlines()
     except subprocess.TimeoutExpired as exc:
         lines = (exc.stdout or b"").decode().splitlines() if isinstance(exc.stdout, bytes) else (exc.stdout or "").splitlines()

@@ -2,9 +2,6 @@
 
 import json
 import socket
-import subprocess
-import sys
-from pathlib import Path
 
 import msgpack
 import numpy as np
@@ -17,13 +14,7 @@ from facegraph.values.face import Expression, Face, FaceExpression, FaceLandmark
 from facegraph.engine.testing import TESTING_TYPES, Running, collect, run_graph, source
 from facegraph.values.weights import Weights
 from facegraph.plugins.net.wire import WireError, decode_message, encode_end, encode_packet
-
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from tests.support import finished, free_port, start_facegraph, write_graph_file
 
 
 def roundtrip(value, **kw):
@@ -166,11 +157,10 @@ def test_source_drops_and_counts_bad_messages_and_keeps_going():
         pub.send(encode_packet(np.zeros((8, 8, 3), np.uint8), 1, 0.0, "s"))  # a Frame on a Weights source
         pub.send(encode_packet(good, 3, 2.0, "s"))
         pub.send(encode_end("s"))
-        running.thread.join(10)
-        result = running.result
+        result = finished(running, 10)
         assert result.exit_code == 0
         assert [(p.seq, p.t, p.value.as_dict()) for p in running.packets] == [(3, 2.0, {"a": 0.5})]
-        assert result.stats.nodes["rx"].errors == 2   # over max_bytes: tests/plugins/io/test_zmq_limits.py
+        assert result.stats.nodes["rx"].errors == 2   # over max_bytes: tests/net/test_zmq_limits.py
     finally:
         pub.close(0)
 
@@ -187,16 +177,16 @@ def test_an_untyped_source_survives_a_message_nested_a_thousand_deep():
                                 "payload": _nested(1000, list)}))           # 1 KB that used to kill the source
         pub.send(encode_packet([1, 2], 2, 1.0, "s"))
         pub.send(encode_end("s"))
-        running.thread.join(10)
-        assert running.result.exit_code == 0
+        result = finished(running, 10)
+        assert result.exit_code == 0
         assert [p.value for p in running.packets] == [[1, 2]]
-        assert running.result.stats.nodes["rx"].errors == 1
+        assert result.stats.nodes["rx"].errors == 1
     finally:
         pub.close(0)
 
 
 def test_in_process_frames_and_expression_round_trip():
-    port = free_port()
+    port = free_port(socket.SOCK_STREAM)
     values = [sample_values()["Expression"]] * 3
     rx_nodes = [{"id": "rx", "type": "source.zmq",
                  "config": {"endpoint": f"tcp://127.0.0.1:{port}", "type": "Expression"}}]
@@ -206,24 +196,18 @@ def test_in_process_frames_and_expression_round_trip():
         {"id": "tx", "type": "sink.zmq", "inputs": {"in": "src.out"},
          "config": {"endpoint": f"tcp://127.0.0.1:{port}", "wait_subscribers": 1}}]}
     assert build_graph(tx, extra_types=TESTING_TYPES).run().exit_code == 0
-    running.thread.join(10)
+    finished(running, 10)
     assert [p.seq for p in running.packets] == [0, 1, 2]
     assert all(isinstance(p.value, Expression) and p.value.faces[0].names == ("a", "b") for p in running.packets)
 
 
 def test_round_trip_between_two_processes(tmp_path):
-    port = free_port()
+    port = free_port(socket.SOCK_STREAM)
     out = tmp_path / "received.jsonl"
-    receiver = tmp_path / "rx.yaml"
-    receiver.write_text(f"""
-version: 1
-mode: offline
-nodes:
-  - {{id: rx, type: source.zmq, config: {{endpoint: 'tcp://127.0.0.1:{port}'}}}}
-  - {{id: out, type: sink.jsonl, inputs: {{in: rx.out}}, config: {{path: '{out}'}}}}
-""")
-    exe = [str(Path(sys.executable).with_name("facegraph"))]
-    proc = subprocess.Popen([*exe, "run", str(receiver)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    receiver = write_graph_file(tmp_path / "rx.yaml", [
+        {"id": "rx", "type": "source.zmq", "config": {"endpoint": f"tcp://127.0.0.1:{port}"}},
+        {"id": "out", "type": "sink.jsonl", "inputs": {"in": "rx.out"}, "config": {"path": str(out)}}])
+    proc = start_facegraph("run", receiver)
     try:
         tx = {"version": 1, "nodes": [
             {"id": "sine", "type": "source.sine", "config": {"names": ["p", "q"], "fps": 0, "count": 50}},

@@ -2,6 +2,7 @@
 
 import logging
 import os
+import socket
 import stat
 
 import numpy as np
@@ -16,7 +17,8 @@ from facegraph.engine.errors import GraphError
 from facegraph.values.weights import Weights
 from facegraph.plugins.net.wire import encode_end, encode_packet
 
-from tests.plugins.zmq_peers import Receiver, free_port, publisher, wait_subscribed
+from tests.support import finished, free_port
+from tests.support.zmq import Receiver, publisher, tcp_endpoint, wait_subscribed
 
 
 @pytest.fixture
@@ -58,7 +60,7 @@ def test_keys_commands_make_list_and_add(cli, tmp_path, monkeypatch):
 
 
 def test_an_authenticated_peer_gets_through_and_unknown_keys_and_plaintext_never_do(store, tmp_path, caplog):
-    endpoint = f"tcp://127.0.0.1:{free_port()}"
+    endpoint = tcp_endpoint()
     rx = Receiver(tmp_path / "rx.jsonl", {"endpoint": endpoint, "bind": True, "curve_key": "rx",
                                          "curve_clients": ["tx"]})
     server = keys.public_key("rx")
@@ -79,8 +81,7 @@ def test_an_authenticated_peer_gets_through_and_unknown_keys_and_plaintext_never
         good.send(weights(2))
         rx.wait_for(lambda: rx.seqs() == [1, 2])
         good.send(encode_end("tx"))      # honoured in a live graph: the peer is authenticated
-        rx.thread.join(10)
-        assert rx.result.exit_code == 0 and rx.seqs() == [1, 2]
+        assert finished(rx, 10).exit_code == 0 and rx.seqs() == [1, 2]
         assert f"refused a peer with CURVE public key {keys.public_key('intruder').decode()}" in caplog.text
     finally:
         for pub in (intruder, plain, good):
@@ -90,7 +91,7 @@ def test_an_authenticated_peer_gets_through_and_unknown_keys_and_plaintext_never
 
 
 def test_sink_and_source_round_trip_encrypted_and_a_wrong_server_key_reads_nothing(store, tmp_path):
-    endpoint = f"tcp://127.0.0.1:{free_port()}"
+    endpoint = tcp_endpoint()
     sender = build_graph({"version": 1, "mode": "offline", "nodes": [
         {"id": "sine", "type": "source.sine", "config": {"fps": 0, "count": 20, "names": ["a"]}},
         {"id": "tx", "type": "sink.zmq", "inputs": {"in": "sine.weights"},
@@ -107,8 +108,7 @@ def test_sink_and_source_round_trip_encrypted_and_a_wrong_server_key_reads_nothi
     plain.connect(endpoint)
     try:
         assert sender.run().exit_code == 0
-        rx.thread.join(10)
-        assert rx.result.exit_code == 0 and rx.seqs() == list(range(20))
+        assert finished(rx, 10).exit_code == 0 and rx.seqs() == list(range(20))
         assert not spy.poll(300) and not plain.poll(300)
     finally:
         spy.close(0)
@@ -116,7 +116,7 @@ def test_sink_and_source_round_trip_encrypted_and_a_wrong_server_key_reads_nothi
 
 
 def test_a_plaintext_live_receiver_ignores_end_unless_told(tmp_path):
-    endpoint = f"tcp://127.0.0.1:{free_port()}"
+    endpoint = tcp_endpoint()
     pub = publisher(endpoint, bind=True)
     rx = Receiver(tmp_path / "rx.jsonl", {"endpoint": endpoint})
     try:
@@ -156,7 +156,7 @@ def test_wrong_key_configs_are_one_line_errors(store):
 
 
 def test_binding_beyond_loopback_without_curve_warns(caplog):
-    port = free_port()
+    port = free_port(socket.SOCK_STREAM)
     graph = build_graph({"version": 1, "nodes": [
         {"id": "sine", "type": "source.sine", "config": {"count": 1, "fps": 0}},
         {"id": "tx", "type": "sink.zmq", "inputs": {"in": "sine.weights"},
@@ -168,7 +168,7 @@ def test_binding_beyond_loopback_without_curve_warns(caplog):
     graph = build_graph({"version": 1, "nodes": [
         {"id": "sine", "type": "source.sine", "config": {"count": 1, "fps": 0}},
         {"id": "tx", "type": "sink.zmq", "inputs": {"in": "sine.weights"},
-         "config": {"endpoint": f"tcp://127.0.0.1:{free_port()}", "linger": 0}}]})   # libzmq frees `port` later
+         "config": {"endpoint": tcp_endpoint(), "linger": 0}}]})   # libzmq frees `port` later
     with caplog.at_level(logging.WARNING, logger="facegraph"):
         assert graph.run().exit_code == 0
     assert "beyond this machine" not in caplog.text

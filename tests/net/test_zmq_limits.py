@@ -9,7 +9,8 @@ import zmq
 from facegraph.values.weights import Weights
 from facegraph.plugins.net.wire import encode_end, encode_packet
 
-from tests.plugins.zmq_peers import Receiver, free_port, publisher, wait_subscribed
+from tests.support import finished
+from tests.support.zmq import Receiver, publisher, tcp_endpoint, wait_subscribed
 
 BIG = encode_packet(np.zeros((600, 800, 3), np.uint8), 99, 0.0, "flood")   # 1.44 MB of raw frame
 
@@ -19,7 +20,7 @@ def weights(seq):
 
 
 def test_a_connecting_source_drops_an_oversized_message_and_reconnects_to_the_same_sender(tmp_path):
-    endpoint = f"tcp://127.0.0.1:{free_port()}"
+    endpoint = tcp_endpoint()
     pub = publisher(endpoint, bind=True)
     rx = Receiver(tmp_path / "rx.jsonl", {"endpoint": endpoint, "max_bytes": 100_000, "type": "Any",
                                          "stop_on_end": True})
@@ -31,8 +32,7 @@ def test_a_connecting_source_drops_an_oversized_message_and_reconnects_to_the_sa
         assert wait_subscribed(pub)      # ... which subscribes again (libzmq alone never would)
         pub.send(weights(2))
         pub.send(encode_end("peer"))
-        rx.thread.join(10)
-        assert rx.result.exit_code == 0 and rx.seqs() == [1, 2]
+        assert finished(rx, 10).exit_code == 0 and rx.seqs() == [1, 2]
     finally:
         pub.close(0)
         if rx.thread.is_alive():
@@ -40,7 +40,7 @@ def test_a_connecting_source_drops_an_oversized_message_and_reconnects_to_the_sa
 
 
 def test_a_binding_source_drops_the_flooding_peer_and_keeps_the_others(tmp_path):
-    endpoint = f"tcp://127.0.0.1:{free_port()}"
+    endpoint = tcp_endpoint()
     rx = Receiver(tmp_path / "rx.jsonl", {"endpoint": endpoint, "bind": True, "max_bytes": 100_000,
                                          "type": "Any", "stop_on_end": True})
     good, flood = publisher(endpoint), publisher(endpoint)
@@ -54,9 +54,9 @@ def test_a_binding_source_drops_the_flooding_peer_and_keeps_the_others(tmp_path)
         flood.send(weights(3))           # ... and what it sends now arrives
         rx.wait_for(lambda: 3 in rx.seqs())
         good.send(encode_end("good"))
-        rx.thread.join(10)
+        result = finished(rx, 10)
         seqs = rx.seqs()
-        assert rx.result.exit_code == 0 and 99 not in seqs and {1, 3} <= set(seqs) <= {1, 3, 50}
+        assert result.exit_code == 0 and 99 not in seqs and {1, 3} <= set(seqs) <= {1, 3, 50}
     finally:
         good.close(0)
         flood.close(0)
@@ -77,7 +77,7 @@ def rebind(endpoint: str):
 
 
 def test_a_connecting_source_gets_a_restarted_sender_again(tmp_path):
-    endpoint = f"tcp://127.0.0.1:{free_port()}"
+    endpoint = tcp_endpoint()
     pub = publisher(endpoint, bind=True)
     rx = Receiver(tmp_path / "rx.jsonl", {"endpoint": endpoint, "stop_on_end": True})
     try:
@@ -89,8 +89,7 @@ def test_a_connecting_source_gets_a_restarted_sender_again(tmp_path):
         assert wait_subscribed(pub)
         pub.send(weights(2))
         pub.send(encode_end("peer"))
-        rx.thread.join(10)
-        assert rx.result.exit_code == 0 and rx.seqs() == [1, 2]   # once each: one connection, not two
+        assert finished(rx, 10).exit_code == 0 and rx.seqs() == [1, 2]   # once each: one connection, not two
     finally:
         pub.close(0)
         if rx.thread.is_alive():

@@ -2,18 +2,14 @@
 
 import json
 import signal
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 from facegraph.engine.testing import run_node
 from facegraph.values.weights import Weights
 from tests.fakes.livelink_csv import LLF_HEADER, read_like_epic
-from tests.support import ARKIT
-
+from tests.support import ARKIT, start_facegraph, write_graph_file
 
 
 def weights(names, values):
@@ -121,17 +117,11 @@ def test_a_paced_source_s_take_is_whole_frames_apart(tmp_path):
 def test_sigint_keeps_every_processed_frame(tmp_path):
     path = tmp_path / "take.csv"
     stats = tmp_path / "stats.json"
-    graph = tmp_path / "g.yaml"
-    graph.write_text(f"""
-version: 1
-mode: offline
-nodes:
-  - {{id: sine, type: source.sine, config: {{fps: 200, count: 0}}}}
-  - {{id: take, type: sink.csv, inputs: {{weights: sine.weights}}, config: {{path: '{path}', flush_interval: 60}}}}
-""")
-    exe = str(Path(sys.executable).with_name("facegraph"))
-    proc = subprocess.Popen([exe, "run", str(graph), "--stats-json", str(stats)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    graph = write_graph_file(tmp_path / "g.yaml", [
+        {"id": "sine", "type": "source.sine", "config": {"fps": 200, "count": 0}},
+        {"id": "take", "type": "sink.csv", "inputs": {"weights": "sine.weights"},
+         "config": {"path": str(path), "flush_interval": 60}}])
+    proc = start_facegraph("run", graph, "--stats-json", stats)
     deadline = time.monotonic() + 20
     while not path.exists() and time.monotonic() < deadline:
         time.sleep(0.05)

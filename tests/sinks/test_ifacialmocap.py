@@ -22,9 +22,9 @@ from facegraph.engine.runtime import StartError
 from facegraph.engine.testing import TESTING_TYPES, Running, source
 from facegraph.values.weights import Weights
 
-from tests.plugins.filter_support import pose
 from tests.fakes.ifacialmocap_receiver import REQUEST, FakeReceiver
 from tests.support import ARKIT, free_port
+from tests.support.filters import pose
 
 
 def arkit_to_wire(name: str) -> str:

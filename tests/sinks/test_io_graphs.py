@@ -1,17 +1,16 @@
 """The shipped I/O graphs run: sine_to_vmc, sine_to_csv, the zmq_send/zmq_receive pair, sine_to_maya."""
 
 import json
-import threading
-from pathlib import Path
 
 from facegraph.engine import load_graph
-from tests.fakes.maya_server import FakeMayaServer
+from facegraph.engine.testing import Running
 from tests.fakes.livelink_csv import LLF_HEADER, read_like_epic
+from tests.fakes.maya_server import FakeMayaServer
 from tests.fakes.osc_receiver import OscReceiver
-from tests.support import ARKIT, free_port
+from tests.support import ARKIT, REPO, finished
+from tests.support.zmq import tcp_endpoint
 
-
-GRAPHS = Path(__file__).resolve().parents[3] / "graphs"
+GRAPHS = REPO / "graphs"
 
 
 def test_sine_to_vmc_reaches_an_osc_receiver():
@@ -39,19 +38,15 @@ def test_sine_to_csv_writes_a_live_link_face_take(tmp_path):
 
 
 def test_zmq_send_and_receive_pair(tmp_path):
-    endpoint = f"tcp://127.0.0.1:{free_port()}"
+    endpoint = tcp_endpoint()
     out = tmp_path / "rx.jsonl"
     # offline + no conflate: nothing may be dropped, so the exact stream can be checked
-    receiver = load_graph(GRAPHS / "zmq_receive.yaml", [f"sub.endpoint={endpoint}", f"out.path={out}",
-                                                        "sub.conflate=false"], mode="offline")
-    outcome = {}
-    thread = threading.Thread(target=lambda: outcome.setdefault("rx", receiver.run()))
-    thread.start()
-    sender = load_graph(GRAPHS / "zmq_send.yaml", [f"pub.endpoint={endpoint}", "pub.wait_subscribers=1",
-                                                    "sine.count=20", "sine.fps=200"], mode="offline")
-    assert sender.run().exit_code == 0
-    thread.join(20)
-    assert outcome["rx"].exit_code == 0  # stopped by the sender's end message
+    with Running(GRAPHS / "zmq_receive.yaml", overrides=[f"sub.endpoint={endpoint}", f"out.path={out}",
+                                                          "sub.conflate=false"], mode="offline") as receiver:
+        sender = load_graph(GRAPHS / "zmq_send.yaml", [f"pub.endpoint={endpoint}", "pub.wait_subscribers=1",
+                                                        "sine.count=20", "sine.fps=200"], mode="offline")
+        assert sender.run().exit_code == 0
+        assert finished(receiver, 20).exit_code == 0  # stopped by the sender's end message
     rows = [json.loads(line) for line in out.read_text().splitlines()]
     assert [r["seq"] for r in rows] == list(range(20))
     assert set(rows[0]["value"]) == {"jawOpen", "mouthSmileLeft", "mouthSmileRight", "eyeBlinkLeft", "eyeBlinkRight"}

@@ -21,9 +21,9 @@ from facegraph.values.face import Gaze, Pose
 from facegraph.engine.testing import TESTING_TYPES, Running, source
 from facegraph.values.weights import Weights
 
-from tests.plugins.filter_support import pose
 from tests.fakes.livelink_decoder import decode
-from tests.support import ARKIT
+from tests.support import ARKIT, free_port
+from tests.support.filters import pose
 
 
 def received(sock) -> list[dict]:
@@ -138,9 +138,7 @@ def test_unicode_subject_is_utf8_with_its_byte_length(udp):
 
 
 def test_live_60fps_with_nobody_listening_then_a_receiver_appearing(caplog):
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()
     running = Running([{"id": "sine", "type": "source.sine", "config": {"names": ARKIT, "fps": 60, "count": 0}},
                        {"id": "ll", "type": "sink.livelink", "inputs": {"weights": "sine.weights"},
                         "config": {"port": port}}], "sine.weights", mode="live")
@@ -168,8 +166,6 @@ def test_live_60fps_with_nobody_listening_then_a_receiver_appearing(caplog):
 
 
 def test_a_refused_target_is_a_counted_drop_not_fatal():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()
     result = run([w() for _ in range(3)], port=port)   # nothing listens: frame 1's refusal fails frame 2
     assert result.exit_code == 3 and result.stats.nodes["ll"].errors >= 1   # ran to the end; 3: a sink lost packets

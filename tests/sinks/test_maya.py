@@ -2,19 +2,17 @@
 
 import logging
 import socket
-import threading
 
 import numpy as np
 import pytest
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
-from facegraph.engine.testing import TESTING_TYPES, Pause, source
+from facegraph.engine.testing import TESTING_TYPES, Pause, Running, source
 from facegraph.values.weights import Weights
 from facegraph.plugins.net.maya_port import pack_commands
 from tests.fakes.maya_server import FakeMayaServer
-from tests.support import ARKIT
-
+from tests.support import ARKIT, finished, free_port
 
 
 def w(values, names=("jawOpen", "smile")):
@@ -120,14 +118,11 @@ def test_unsafe_names_are_validation_errors(config, field):
 def test_offline_waits_for_a_restarted_maya_and_loses_nothing(maya):
     values = [i / 10 for i in range(10)]
     items = [w([v, 0.0]) for v in values[:5]] + [Pause(0.5)] + [w([v, 0.0]) for v in values[5:]]
-    graph = maya_graph(items, port=maya.port, retry_max=0.1)
-    outcome = {}
-    runner = threading.Thread(target=lambda: outcome.setdefault("result", graph.run()))
-    runner.start()
-    deadline_wait(lambda: len(maya.messages) >= 5)
-    maya.restart(down_for=1.5)  # down while frame 5 is due
-    runner.join(30)
-    assert outcome["result"].exit_code == 0 and outcome["result"].stats.nodes["maya"].errors == 0
+    with Running(maya_graph(items, port=maya.port, retry_max=0.1)) as run:
+        run.wait_for(lambda: len(maya.messages) >= 5)
+        maya.restart(down_for=1.5)  # down while frame 5 is due
+        result = finished(run, 30)
+    assert result.exit_code == 0 and result.stats.nodes["maya"].errors == 0
     assert maya.connections == 2
     sent = [c[2] for c in maya.cmds.calls if c[1] == "blendShape1.jawOpen"]
     assert sent == pytest.approx(values)
@@ -135,15 +130,12 @@ def test_offline_waits_for_a_restarted_maya_and_loses_nothing(maya):
 
 def test_live_drops_while_maya_is_down_then_resumes(maya, caplog):
     items = [w([i / 100, 0.0]) for i in range(60)]
-    graph = maya_graph(items, mode="live", fps=50, port=maya.port, retry_max=0.1)
-    outcome = {}
-    runner = threading.Thread(target=lambda: outcome.setdefault("result", graph.run()))
-    runner.start()
-    deadline_wait(lambda: len(maya.messages) >= 5)
-    maya.restart(down_for=0.4)
-    runner.join(30)
-    stats = outcome["result"].stats.nodes["maya"]
-    assert outcome["result"].exit_code == 0
+    with Running(maya_graph(items, mode="live", fps=50, port=maya.port, retry_max=0.1)) as run:
+        run.wait_for(lambda: len(maya.messages) >= 5)
+        maya.restart(down_for=0.4)
+        result = finished(run, 30)
+    stats = result.stats.nodes["maya"]
+    assert result.exit_code == 0
     assert stats.errors > 0  # frames dropped while down are counted
     assert maya.cmds.attrs["blendShape1.jawOpen"] == pytest.approx(0.59)  # resumed: the last frame arrived
     assert len([r for r in caplog.records if "unavailable" in r.getMessage()]) == 1  # logged once
@@ -151,9 +143,7 @@ def test_live_drops_while_maya_is_down_then_resumes(maya, caplog):
 
 
 def test_no_maya_in_live_mode_keeps_the_graph_alive(caplog):
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port(socket.SOCK_STREAM)
     with caplog.at_level(logging.WARNING, logger="facegraph"):
         result = maya_graph([w([0.5, 0.5])] * 5, mode="live", port=port).run()
     assert result.exit_code == 0 and result.stats.nodes["maya"].errors >= 1
@@ -174,14 +164,6 @@ def test_offline_a_maya_that_never_answers_in_time_ends_the_run_after_three_trie
     assert result.exit_code == 1
     assert "did not answer frame 0 within reply_timeout 0.2 s" in result.message
     assert maya.connections <= 4                                  # the first connection and at most 3 more
-
-
-def deadline_wait(condition, timeout=20.0):
-    import time
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < deadline, "condition not reached"
-        time.sleep(0.005)
 
 
 def test_a_peer_that_never_ends_its_reply_is_cut_off_not_buffered_forever():

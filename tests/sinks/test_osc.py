@@ -1,7 +1,5 @@
 """sink.osc: exact VMC / ARKit addresses and values at a real python-osc server on loopback."""
 
-import socket
-
 import numpy as np
 import pytest
 from pythonosc.osc_bundle import OscBundle
@@ -11,7 +9,7 @@ from facegraph.engine.errors import GraphError
 from facegraph.engine.testing import run_node
 from facegraph.values.weights import Weights
 from tests.fakes.osc_receiver import OscReceiver, datagrams
-from tests.support import ARKIT
+from tests.support import ARKIT, free_port
 
 
 def frames(n=3, names=ARKIT):
@@ -91,9 +89,7 @@ def test_send_failures_are_counted_not_fatal(receiver):
 
 def test_nobody_listening_is_a_counted_error_and_said(caplog):
     caplog.set_level("INFO", logger="facegraph")
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()
     result = run_node("sink.osc", {**SHAPES_ONLY, "port": port}, frames(3, ["a"]), input_type="Weights")
     # the host's "port unreachable" to frame 1 fails the send of frame 2, which is lost and counted
     assert result.exit_code == 3 and result.stats.nodes["node"].errors >= 1

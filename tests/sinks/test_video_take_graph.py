@@ -3,8 +3,9 @@
 import pytest
 
 from tests.conftest import run_facegraph
-from tests.plugins.face_support import REPO, on_canvas, portrait, write_clip
 from tests.fakes.livelink_csv import LLF_HEADER, read_like_epic
+from tests.support import REPO
+from tests.support.face import on_canvas, portrait, write_clip
 
 
 

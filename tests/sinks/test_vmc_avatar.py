@@ -15,7 +15,7 @@ from facegraph.engine.testing import run_node
 from facegraph.values.weights import Weights
 from facegraph.plugins.sinks.vmc_avatar import STANDARD, AvatarError, rest_positions
 from tests.fakes.osc_receiver import datagrams
-from tests.plugins.filter_support import pose
+from tests.support.filters import pose
 
 EYE_VRM1 = [0.03, 0.05, 0.07]     # the avatar's left eye: +X in glTF when facing +Z (VRM 1.0)
 EYE_VRM0 = [-0.03, 0.05, -0.07]   # the same eye of a VRM 0.x model, which faces -Z

@@ -20,7 +20,7 @@ from facegraph.values.weights import Weights
 from facegraph.values.pose import vector_to_rotation
 from facegraph.plugins.sinks.vtubestudio import PARAMETERS, REST, ScoreReader, parameters
 from tests.fakes.vtubestudio_server import FakeVTubeStudio
-from tests.support import ARKIT
+from tests.support import ARKIT, free_port
 
 
 
@@ -57,12 +57,6 @@ def vts():
     server.stop()
 
 
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 # --- the parameters ----------------------------------------------------------------------------------
 def test_parameters_follow_the_documented_formulas():
     w = weights({"jawOpen": 0.6, "mouthClose": 0.1, "mouthSmileLeft": 0.8, "mouthSmileRight": 0.6,
@@ -71,7 +65,7 @@ def test_parameters_follow_the_documented_formulas():
                 p=pose(yaw=12.0, pitch=6.0, roll=-4.0, t=(3.0, -2.0, -45.0)), g=Gaze(15.0, 5.0, -6.0, -12.5))
     face, v = params(w)
     assert face is True and tuple(v) == PARAMETERS
-    expected = {"FaceAngleX": 12.0, "FaceAngleY": -6.0, "FaceAngleZ": -4.0, "FacePositionX": 3.0,
+    expected = {"FaceAngleX": 12.0, "FaceAngleY": -6.0, "FaceAngleZ": 4.0, "FacePositionX": 3.0,
                 "FacePositionY": -2.0, "FacePositionZ": 5.0, "MouthOpen": 0.5, "MouthSmile": 0.5 + 0.5 * (0.7 - 0.1),
                 "MouthX": 0.25, "EyeOpenLeft": 0.25, "EyeOpenRight": 1.0, "EyeLeftX": 0.5, "EyeLeftY": -0.2,
                 "EyeRightX": -0.2, "EyeRightY": 0.5, "BrowLeftY": 0.8, "BrowRightY": 0.5 + 0.5 * (0.2 - 0.4),
@@ -84,7 +78,7 @@ def test_parameters_are_clamped_to_vtube_studios_ranges():
     w = weights({"jawOpen": 1.0, "eyeWideLeft": 1.0, "mouthSmileLeft": 1.0, "mouthSmileRight": 1.0},
                 p=pose(yaw=70.0, pitch=-50.0, roll=120.0, t=(40.0, 0.0, -10.0)), g=Gaze(60.0, 0.0, -60.0, 0.0))
     _, v = params(w)
-    assert (v["FaceAngleX"], v["FaceAngleY"], v["FaceAngleZ"]) == (30.0, 30.0, 90.0)
+    assert (v["FaceAngleX"], v["FaceAngleY"], v["FaceAngleZ"]) == (30.0, 30.0, -90.0)
     assert (v["FacePositionX"], v["FacePositionZ"], v["EyeOpenLeft"], v["MouthSmile"]) == (10.0, 10.0, 1.0, 1.0)
     assert (v["EyeLeftX"], v["EyeRightX"]) == (1.0, -1.0)
 
@@ -179,7 +173,7 @@ def test_vtube_studio_restart_mid_run_is_survived(vts, tmp_path, caplog):
 
     def restart():
         marks["before"] = len(vts.injections)
-        vts.restart(down_seconds=0.4)
+        vts.restart(down_for=0.4)
         marks["restarted"] = time.monotonic()
 
     threading.Timer(1.0, restart).start()
@@ -216,7 +210,7 @@ def test_malformed_messages_are_logged_once_and_ignored(vts, tmp_path, caplog):
 
 
 def test_no_vtube_studio_never_blocks_a_60_fps_graph(tmp_path, caplog):
-    graph = vts_graph(live_frames(90), tmp_path, free_port())
+    graph = vts_graph(live_frames(90), tmp_path, free_port(socket.SOCK_STREAM))
     with caplog.at_level(logging.WARNING, logger="facegraph"):
         result = graph.run()
     assert result.exit_code == 0 and result.stats.seconds < 2.5 and result.stats.nodes["vts"].errors == 0

@@ -12,7 +12,7 @@ import pytest
 
 from facegraph.plugins.sources.camera import list_devices
 
-from tests.plugins.iohelpers import frame_level, write_video
+from tests.support.video import frame_level, write_video
 
 
 def camera(device, **config):

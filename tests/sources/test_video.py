@@ -2,13 +2,13 @@
 
 import logging
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
+
 from facegraph.engine.testing import Running, run_graph
-
-
-from tests.plugins.iohelpers import frame_level, write_video
+from tests.support.video import frame_level, write_video
 
 
 def video_nodes(path, **config):
@@ -91,20 +91,23 @@ def test_corrupt_bytes_mid_file_never_crash(tmp_path):
     assert all(p.value.shape == (48, 64, 3) for p in run.packets)
 
 
+def video_to_null(write_graph, path) -> Path:
+    """A graph file: source.video `src` reading `path` -> sink.null."""
+    return write_graph(f"""
+        version: 1
+        nodes:
+          - {{id: src, type: source.video, config: {{path: '{path}'}}}}
+          - {{id: out, type: sink.null, inputs: {{in: src.frame}}}}
+        """)
+
+
 @pytest.mark.parametrize("make, expected", [
     (lambda d: d / "missing.mp4", "no such video file"),
     (lambda d: (d / "notes.mp4").write_text("not a video") and d / "notes.mp4", "cannot open"),
     (lambda d: d, "found a folder"),
 ])
 def test_missing_or_unreadable_file_is_one_line_and_exit_1(tmp_path, write_graph, cli, make, expected):
-    target = make(tmp_path)
-    graph = write_graph(f"""
-        version: 1
-        nodes:
-          - {{id: src, type: source.video, config: {{path: '{target}'}}}}
-          - {{id: out, type: sink.null, inputs: {{in: src.frame}}}}
-        """)
-    code, out, err = cli("run", graph)
+    code, out, err = cli("run", video_to_null(write_graph, make(tmp_path)))
     assert code == 1
     lines = err.strip().splitlines()
     assert len(lines) == 1 and expected in lines[0] and "'src'" in lines[0] and "Traceback" not in err
@@ -114,13 +117,7 @@ def test_truncated_mp4_without_index_is_a_start_error(tmp_path, write_graph, cli
     path = write_video(tmp_path / "clip.mp4", 20, fourcc="mp4v")
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
-    graph = write_graph(f"""
-        version: 1
-        nodes:
-          - {{id: src, type: source.video, config: {{path: '{path}'}}}}
-          - {{id: out, type: sink.null, inputs: {{in: src.frame}}}}
-        """)
-    code, _, err = cli("run", graph)
+    code, _, err = cli("run", video_to_null(write_graph, path))
     assert code == 1 and "cannot open" in err and len(err.strip().splitlines()) == 1
 
 

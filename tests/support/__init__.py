@@ -1,15 +1,36 @@
-"""Constants and small helpers several test modules share (fixtures live in conftest.py; test modules import nothing from each other)."""
+"""Constants and small helpers several test modules share; the helpers of one area are the modules beside this one
+(tests.support.face, .filters, .mappers, .zmq, ...). Fixtures live in conftest.py files, fake peers in tests/fakes/;
+test modules import nothing from each other (tests/test_layout.py)."""
 
 from __future__ import annotations
 
 import socket
+import subprocess
+import sys
 import textwrap
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 FACS50 = REPO / "graphs" / "rigs" / "facs50" / "rig.yaml"
+FACEGRAPH = Path(sys.executable).with_name("facegraph")   # the installed console script
+
+
+def start_facegraph(*args, **popen) -> subprocess.Popen:
+    """`facegraph ARGS...` as a child process, for a test that signals, kills or reads it while it runs; stdout and
+    stderr are text pipes unless `popen` (subprocess.Popen's keywords: cwd, stdout, ...) says otherwise.
+    (conftest.run_facegraph runs it to the end.)"""
+    options = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, "text": True, **popen}
+    return subprocess.Popen([str(FACEGRAPH), *map(str, args)], **options)
+
+
+def write_graph_file(path: Path, nodes: list[dict], mode: str = "offline") -> Path:
+    """A graph file of `nodes` at `path`, for a `facegraph` child process (in-process runs take the dict itself)."""
+    import yaml
+
+    path.write_text(yaml.safe_dump({"version": 1, "mode": mode, "nodes": nodes}, sort_keys=False))
+    return path
 
 
 def facs50_geometry(folder: Path) -> None:
@@ -54,3 +75,11 @@ def rotate(q, v):
     u, s = np.array(q[:3], np.float64), float(q[3])
     v = np.asarray(v, np.float64)
     return v + 2 * s * np.cross(u, v) + 2 * np.cross(u, np.cross(u, v))
+
+
+def finished(run, timeout: float = 20.0):
+    """Wait until a graph running in the background (engine/testing.py's Running) ends by itself (its sources
+    ran out, a peer's end message); its RunResult."""
+    run.thread.join(timeout)
+    assert not run.thread.is_alive(), f"the graph did not end within {timeout} s"
+    return run.result

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tests.plugins.face_support import REPO, model_ready, on_canvas, portrait, write_clip
+from tests.support import REPO
+from tests.support.face import model_ready, on_canvas, portrait, write_clip
 
 GRAPH = REPO / "graphs" / "video_to_csv.yaml"
 # Live Link Face timecodes from zero, not the wall clock: two runs of one clip give the same bytes

@@ -14,7 +14,8 @@ import numpy as np
 import onnx
 from onnx import TensorProto, helper
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.support import REPO
+
 PORTRAIT = REPO / "graphs" / "media" / "astronaut.jpg"
 
 
@@ -32,6 +33,18 @@ def portrait() -> np.ndarray:
     assert image is not None, PORTRAIT
     image.setflags(write=False)
     return image
+
+
+def webcam_spec(name: str, repeat: int, image: Path = PORTRAIT, fps: float = 30):
+    """The spec of graphs/`name` with its camera (node `cam`) swapped for `image` (the sample portrait), shown
+    `repeat` times at `fps`: a webcam graph run without a webcam."""
+    from facegraph.engine.spec import load_spec
+
+    spec = load_spec(REPO / "graphs" / name)
+    cam = spec.node("cam")
+    assert cam.type == "source.camera"
+    cam.type, cam.config = "source.image", {"path": str(image), "fps": fps, "repeat": repeat}
+    return spec
 
 
 def on_canvas(image: np.ndarray, size: tuple[int, int], offset: tuple[int, int], grey: int = 90) -> np.ndarray:

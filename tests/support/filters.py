@@ -26,3 +26,15 @@ def expression(mapping: dict, head: Pose | None = None, track_id: int = 0) -> Ex
 
 
 NO_FACE = Expression((), "test")
+
+
+def filter_graph(type_name: str, config: dict | None = None, node_id: str = "f", mode: str | None = None):
+    """source.sine -> `type_name` (id `node_id`, `config`) -> sink.null, built: a filter's config is checked as a
+    graph's (a mistake raises GraphError)."""
+    from facegraph.engine import build_graph
+
+    spec = {"version": 1, **({"mode": mode} if mode else {}), "nodes": [
+        {"id": "s", "type": "source.sine", "config": {"count": 1}},
+        {"id": node_id, "type": type_name, "config": config or {}, "inputs": {"in": "s.weights"}},
+        {"id": "o", "type": "sink.null", "inputs": {"in": f"{node_id}.out"}}]}
+    return build_graph(spec)

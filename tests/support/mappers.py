@@ -56,3 +56,15 @@ def expression(values, names=COEFFS, regressor=REGRESSOR, track_ids=(0,)) -> Exp
 
 # the preset names as the VRM specifications spell them (typed here, not imported)
 SPEC_VRM0 = ["Blink", "Blink_L", "Blink_R", "A", "I", "U", "E", "O", "Joy", "Angry", "Sorrow", "Fun"]
+
+
+def mapper_graph(type_name: str, config: dict, node_id: str = "rig"):
+    """An Expression source -> `type_name` (id `node_id`, `config`), built: a mapper's config and file mistakes
+    are checked as a graph's (GraphError)."""
+    from facegraph.engine import build_graph
+    from facegraph.engine.testing import TESTING_TYPES, source
+
+    return build_graph({"version": 1, "nodes": [
+        source("src", [], "Expression"),
+        {"id": node_id, "type": type_name, "inputs": {"expression": "src.out"}, "config": config}]},
+        extra_types=TESTING_TYPES)

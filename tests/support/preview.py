@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import base64
 import os
 import shutil
+import socket
+import threading
 import time
 from typing import ClassVar
 
@@ -98,3 +101,22 @@ def browser_or_skip():
     playwright = sync_playwright().start()
     executable = CHROMIUM if os.path.exists(CHROMIUM) else shutil.which("chromium")
     return playwright, playwright.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
+
+
+def raw_websocket(port: int, host: str, origin: str | None) -> tuple[socket.socket, str]:
+    """A WebSocket handshake by hand (any Host, no Origin); returns the socket and the status line."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)   # before connecting: a small window, soon full
+    sock.settimeout(10)
+    sock.connect(("127.0.0.1", port))
+    key = base64.b64encode(os.urandom(16)).decode()
+    lines = [f"GET /ws HTTP/1.1", f"Host: {host}", "Upgrade: websocket", "Connection: Upgrade",
+             f"Sec-WebSocket-Key: {key}", "Sec-WebSocket-Version: 13"] + ([f"Origin: {origin}"] if origin else [])
+    sock.sendall(("\r\n".join(lines) + "\r\n\r\n").encode())
+    head = b""
+    while b"\r\n\r\n" not in head:
+        chunk = sock.recv(1)
+        if not chunk:
+            break
+        head += chunk
+    return sock, head.split(b"\r\n", 1)[0].decode()

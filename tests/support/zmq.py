@@ -4,38 +4,25 @@ from __future__ import annotations
 
 import json
 import socket
-import threading
 import time
 from pathlib import Path
 
 import zmq
 
-from facegraph.engine import build_graph
-from facegraph.engine.runtime import Runtime
+from facegraph.engine.testing import Running
+from tests.support import free_port
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Receiver:
-    """source.zmq (config `rx`) -> sink.jsonl, running in a thread; `seqs()` reads what arrived."""
+class Receiver(Running):
+    """source.zmq (config `rx`) -> sink.jsonl, running in the background (engine/testing.py's Running);
+    `seqs()` reads what arrived."""
 
     def __init__(self, path: Path, rx: dict, mode: str = "live"):
         self.path = path
-        spec = {"version": 1, "mode": mode, "nodes": [
+        super().__init__({"version": 1, "mode": mode, "nodes": [
             {"id": "rx", "type": "source.zmq", "config": rx},
             {"id": "out", "type": "sink.jsonl", "inputs": {"in": {"from": "rx.out", "policy": "block"}},
-             "config": {"path": str(path)}}]}
-        self.runtime = Runtime(build_graph(spec))
-        self.result = None
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-
-    def _run(self):
-        self.result = self.runtime.run()
+             "config": {"path": str(path)}}]})
 
     def lines(self) -> list[dict]:
         if not self.path.exists():
@@ -46,20 +33,14 @@ class Receiver:
         return [line["seq"] for line in self.lines()]
 
     def errors(self) -> int:
-        return self.runtime.runners["rx"].stats.errors
+        return self.stats("rx").errors
 
     def wait_for(self, condition, timeout: float = 20.0) -> None:
-        """A generous safety timeout, not a measurement."""
-        deadline = time.monotonic() + timeout
-        while not condition():
-            assert time.monotonic() < deadline, f"condition not reached; received {self.seqs()}"
-            time.sleep(0.02)
-
-    def stop(self):
-        self.runtime.request_stop()
-        self.thread.join(10)
-        assert not self.thread.is_alive()
-        return self.result
+        """Running.wait_for, saying what arrived when the condition is not reached."""
+        try:
+            super().wait_for(condition, timeout)
+        except AssertionError:
+            raise AssertionError(f"condition not reached; received {self.seqs()}") from None
 
 
 def publisher(endpoint: str, bind: bool = False, keys: tuple[bytes, bytes] | None = None,
@@ -85,3 +66,8 @@ def wait_subscribed(pub, timeout_ms: int = 10000) -> bool:
         if pub.poll(int(left * 1000)) and pub.recv()[:1] == b"\x01":
             return True
     return False
+
+
+def tcp_endpoint() -> str:
+    """A loopback TCP endpoint nothing listens on right now."""
+    return f"tcp://127.0.0.1:{free_port(socket.SOCK_STREAM)}"

@@ -16,17 +16,10 @@ from facegraph.plugins.face.appearance import DIMENSIONS, LBP_DIMENSIONS, Aligne
 from facegraph.plugins.face.regressor_appearance import LBP_SET, SET_NAME, AppearanceRegressor
 from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES, GeometryRegressor
 from facegraph.plugins.rigs.render import Renderer
-from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.training.stage1 import Stage1
-from tests.support import FACS50
 
 pytestmark = pytest.mark.requires_model
 OFFSETS = len(OFFSET_NAMES)
-
-
-@pytest.fixture(scope="module")
-def rig():
-    return load_rig(FACS50)
 
 
 @pytest.fixture(scope="module")

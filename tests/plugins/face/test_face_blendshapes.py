@@ -12,7 +12,7 @@ from facegraph.values.face import Expression, FaceLandmarks, Landmarks
 from facegraph.values.ports import EXPRESSION
 from facegraph.engine.testing import TESTING_TYPES, run_graph, source, stamped
 from facegraph.values.arkit import NAMES
-from tests.plugins.face_support import model_ready, portrait, rotate
+from tests.support.face import model_ready, portrait, rotate
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -8,7 +8,7 @@ import pytest
 
 from facegraph.values.face import Faces
 from facegraph.engine.testing import run_graph, source, stamped
-from tests.plugins.face_support import model_ready, portrait, two_faces
+from tests.support.face import model_ready, portrait, two_faces
 
 pytestmark = pytest.mark.usefixtures("model")
 

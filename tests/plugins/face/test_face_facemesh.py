@@ -11,7 +11,7 @@ from facegraph.plugins.face.mediapipe import bundle
 from facegraph.plugins.face.mediapipe.blazeface import BlazeFace
 from facegraph.plugins.face.mediapipe.facemesh import FaceMesh, FaceTracker
 from facegraph.engine.testing import run_graph, source, stamped
-from tests.plugins.face_support import (inter_ocular, model_ready, on_canvas, portrait,
+from tests.support.face import (inter_ocular, model_ready, on_canvas, portrait,
                                         two_faces)
 
 

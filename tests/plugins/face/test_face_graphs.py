@@ -8,7 +8,8 @@ import pytest
 
 from facegraph.engine import load_graph
 from tests.conftest import run_facegraph
-from tests.plugins.face_support import REPO, model_ready, on_canvas, portrait, write_clip
+from tests.support import REPO
+from tests.support.face import model_ready, on_canvas, portrait, write_clip
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -15,8 +15,8 @@ from facegraph.plugins.face.mediapipe.facemesh import FaceMesh
 from facegraph.plugins.face.mediapipe.mirror_pairs import mirror_index
 from facegraph.plugins.face.regressor_geometry import SET_NAME
 from facegraph.plugins.net.wire import WireError, decode_payload, encode_payload
-from tests.plugins.face_support import model_ready, portrait
 from tests.support import FACS50
+from tests.support.face import model_ready, portrait
 
 
 @pytest.fixture(scope="module", autouse=True)

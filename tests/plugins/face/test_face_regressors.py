@@ -19,8 +19,7 @@ from facegraph.engine.errors import FacegraphError
 from facegraph.plugins.face import regressor_deep3d as deep3d, regressor_tddfa as tddfa
 from facegraph.plugins.face.mediapipe.pipeline import FaceLandmarker
 from facegraph.engine.testing import run_graph, source, stamped
-from tests.plugins.face_support import model_ready, on_canvas, portrait
-from tests.plugins.face_support import stand_in
+from tests.support.face import model_ready, on_canvas, portrait, stand_in
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -19,20 +19,13 @@ from facegraph.plugins.face.alignment import STABLE_POINTS, CanonicalFrame, simi
 from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES, SET_NAME, WITH_SCORES, GeometryRegressor
 from facegraph.plugins.face.regressor import FaceInput
 from facegraph.plugins.rigs.render import Renderer
-from facegraph.plugins.rigs.rig import load_rig
-from tests.plugins.face_support import portrait
-from tests.support import FACS50
+from tests.support.face import portrait
 
 
 def rotation(yaw: float, pitch: float, roll: float) -> np.ndarray:
     from facegraph.plugins.rigs.view import View
 
     return View(yaw=yaw, pitch=pitch, roll=roll).rotation()
-
-
-@pytest.fixture(scope="module")
-def rig():
-    return load_rig(FACS50)
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import math
-import socket
 
 import numpy as np
 import pytest
@@ -25,10 +24,9 @@ from facegraph.values.weights import Weights
 from facegraph.plugins.mappers.vrm import VrmMapper
 from facegraph.plugins.sinks.vmc_avatar import STANDARD
 from tests.fakes.maya_server import FakeMayaServer
-
-from tests.plugins.filter_support import pose
 from tests.fakes.osc_receiver import OscReceiver, datagrams
-from tests.support import ARKIT, rotate
+from tests.support import ARKIT, free_port, rotate
+from tests.support.filters import pose
 
 
 def w(pose_=None, gaze=None, face=True, names=("jawOpen",), values=(0.5,)):
@@ -119,10 +117,7 @@ def test_unknown_name_case_is_one_line_with_the_nearest():
 
 
 def test_no_receiver_is_counted_and_raises_nothing():
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    sock.close()  # nobody listens there now
+    port = free_port()  # nobody listens there
     result = run_node("sink.osc", {"port": port}, [w(pose(10), Gaze(1, 2, 3, 4)) for _ in range(50)], input_type="Weights")
     stats = result.stats.nodes["node"]
     assert stats.packets_in == 50 and not any(stats.input_drops.values())

@@ -21,9 +21,9 @@ from facegraph.engine.testing import TESTING_TYPES, source
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.rigs.view import View
-from tests.plugins.face_support import model_ready
 from tests.fakes.osc_receiver import datagrams
 from tests.support import FACS50, rotate
+from tests.support.face import model_ready
 
 
 

@@ -55,7 +55,7 @@ def test_the_shipped_model_is_for_the_face_mesh_offsets():
 
 @pytest.mark.requires_model
 def test_a_still_with_no_neutral_is_read_against_its_fitted_neutral():
-    from tests.plugins.face_support import portrait
+    from tests.support.face import portrait
     from facegraph.plugins.training.stage1 import Stage1
 
     face = Stage1.create("geometry").face_input(portrait())

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from facegraph.engine import GraphError, build_graph
+from facegraph.engine import GraphError
 from facegraph.engine import Packet
 from facegraph.engine.runtime import StartError
 from facegraph.plugins.filters.peak import PeakNode, curve, frame_counts
 from facegraph.engine.testing import open_node, run_node, stamped
 
-from tests.plugins.filter_support import NO_FACE, expression, pose, weights
+from tests.support.filters import NO_FACE, expression, filter_graph, pose, weights
 
 PEAK = {"jawOpen": 0.8, "mouthSmileLeft": 0.4}
 
@@ -63,16 +63,10 @@ def test_expression_peak_keeps_pose_and_no_face_is_a_counted_error():
 
 
 def test_config_errors():
-    def build(config, mode="offline"):
-        return build_graph({"version": 1, "mode": mode, "nodes": [
-            {"id": "s", "type": "source.sine", "config": {"count": 1}},
-            {"id": "p", "type": "animate.peak", "config": config, "inputs": {"in": "s.weights"}},
-            {"id": "o", "type": "sink.null", "inputs": {"in": "p.out"}}]})
-
     with pytest.raises(GraphError, match="at least one frame"):
-        build({"hold": 0, "release": 0})
+        filter_graph("animate.peak", {"hold": 0, "release": 0}, "p", "offline")
     with pytest.raises(StartError, match="node 'p' \\(animate.peak\\): config 'loop': .* needs real time"):
-        build({"loop": True}).run()
+        filter_graph("animate.peak", {"loop": True}, "p", "offline").run()
 
 
 def realtime_peak(config):

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from pythonosc.udp_client import SimpleUDPClient
 
-from facegraph.engine import GraphError, Packet, build_graph
+from facegraph.engine import GraphError, Packet
 from facegraph.engine.runtime import StartError
 from facegraph.plugins.calibration import store as store
 from facegraph.plugins.filters.calibrate import CalibrateFilter, Calibrator
 from facegraph.engine.testing import open_node, run_node, stamped
 
-from tests.plugins.filter_support import expression, pose, weights
+from tests.support.filters import expression, filter_graph, pose, weights
 
 
 def test_calibrator_maps_neutral_to_zero_and_observed_range_to_one():
@@ -86,10 +86,7 @@ def test_missing_or_broken_files_fail_at_start(tmp_path):
 ])
 def test_config_errors(config, message):
     with pytest.raises(GraphError, match=message):
-        build_graph({"version": 1, "nodes": [
-            {"id": "s", "type": "source.sine", "config": {"count": 1}},
-            {"id": "cal", "type": "filter.calibrate", "config": config, "inputs": {"in": "s.weights"}},
-            {"id": "o", "type": "sink.null", "inputs": {"in": "cal.out"}}]})
+        filter_graph("filter.calibrate", config, "cal")
 
 
 def test_expression_calibrates_every_face_and_keeps_pose(tmp_path):

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import csv
-import socket
 
 import pytest
 from pythonosc.osc_bundle import OscBundle
@@ -13,7 +12,9 @@ from pythonosc.osc_message import OscMessage
 from facegraph.engine import build_graph, load_graph
 from facegraph.engine.spec import apply_overrides, load_spec
 from tests.fakes.maya_server import FakeMayaServer
-from tests.plugins.face_support import PORTRAIT, REPO, model_ready
+from tests.fakes.osc_receiver import datagrams
+from tests.support import REPO
+from tests.support.face import model_ready, webcam_spec
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -50,31 +51,16 @@ def test_image_to_animation_writes_a_take_and_keys_maya(tmp_path, monkeypatch):
     assert key24["mouthSmileLeft"] == pytest.approx(peak, abs=1e-4)
 
 
-def test_webcam_vmc_calibrates_smooths_holds_and_sends_vmc(tmp_path):
-    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    receiver.bind(("127.0.0.1", 0))
-    receiver.settimeout(5.0)
-    spec = load_spec(REPO / "graphs" / "webcam_vmc.yaml")
+def test_webcam_vmc_calibrates_smooths_holds_and_sends_vmc(tmp_path, udp):
+    spec = webcam_spec("webcam_vmc.yaml", 12)
     assert [n.type for n in spec.nodes][3:6] == ["filter.calibrate", "filter.one_euro", "filter.hold"]
-    cam = spec.node("cam")
-    cam.type, cam.config = "source.image", {"path": str(PORTRAIT), "fps": 30, "repeat": 12}
-    apply_overrides(spec, [f"osc.port={receiver.getsockname()[1]}", f"cal.dir={tmp_path}", "cal.osc_port=0",
+    apply_overrides(spec, [f"osc.port={udp.getsockname()[1]}", f"cal.dir={tmp_path}", "cal.osc_port=0",
                            "cal.frames=5"])
-    try:
-        result = build_graph(spec).run()
-        assert result.exit_code == 0, result.message
-        datagrams = []
-        receiver.settimeout(0.5)
-        while True:
-            try:
-                datagrams.append(receiver.recv(65536))
-            except TimeoutError:
-                break
-    finally:
-        receiver.close()
+    result = build_graph(spec).run()
+    assert result.exit_code == 0, result.message
     assert (tmp_path / "default.json").exists()                      # the first run captured a neutral
     values = []
-    for data in datagrams:
+    for data in datagrams(udp):
         bundle = OscBundle(data)
         for item in bundle:
             if isinstance(item, OscMessage) and item.address == "/VMC/Ext/Blend/Val" and \

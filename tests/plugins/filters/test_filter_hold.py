@@ -8,7 +8,7 @@ from facegraph.engine.runtime import Runtime
 from facegraph.engine.testing import TESTING_TYPES, Pause, open_node, run_node, source, stamped
 from facegraph.plugins.filters.hold import HoldFilter, HoldState, is_held
 
-from tests.plugins.filter_support import NO_FACE, expression, pose, weights
+from tests.support.filters import NO_FACE, expression, pose, weights
 
 
 def a(value):

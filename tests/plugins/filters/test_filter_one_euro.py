@@ -13,7 +13,7 @@ from facegraph.plugins.filters.one_euro import OneEuroFilter
 from facegraph.plugins.filters.measure import error, lag_frames, moving_average
 from facegraph.plugins.filters.smoothing import Ema, OneEuro
 
-from tests.plugins.filter_support import expression, pose, weights
+from tests.support.filters import expression, filter_graph, pose, weights
 
 
 def noisy_sine(freq: float, count: int = 900, noise: float = 0.05):
@@ -96,10 +96,7 @@ def test_ema_alpha_tau_and_config():
     e(np.array([0.0]), 1.0)
     assert e(np.array([1.0]), 1.0)[0] == 0.0  # no time passed: no movement
     with pytest.raises(GraphError, match="either alpha or tau"):
-        build_graph({"version": 1, "nodes": [
-            {"id": "s", "type": "source.sine", "config": {"count": 1}},
-            {"id": "f", "type": "filter.ema", "config": {"alpha": 0.5, "tau": 0.1}, "inputs": {"in": "s.weights"}},
-            {"id": "o", "type": "sink.null", "inputs": {"in": "f.out"}}]})
+        filter_graph("filter.ema", {"alpha": 0.5, "tau": 0.1})
 
 
 def test_filters_refuse_other_port_types_before_running():

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from facegraph.engine import GraphError, build_graph
+from facegraph.engine import GraphError
 from facegraph.plugins.filters.mirror import mirror_name, mirror_permutation
 from facegraph.engine.testing import run_node, stamped
 
-from tests.plugins.filter_support import expression, pose, weights
+from tests.support.filters import expression, filter_graph, pose, weights
 
 ARKIT = ["browDownLeft", "browDownRight", "browInnerUp", "browOuterUpLeft", "browOuterUpRight", "cheekPuff",
          "cheekSquintLeft", "cheekSquintRight", "eyeBlinkLeft", "eyeBlinkRight", "eyeLookDownLeft",
@@ -60,10 +60,7 @@ def test_remap_unclamped_for_signed_coefficients():
 ])
 def test_remap_config_errors_name_the_field(config, message):
     with pytest.raises(GraphError, match=message):
-        build_graph({"version": 1, "nodes": [
-            {"id": "s", "type": "source.sine", "config": {"count": 1}},
-            {"id": "r", "type": "filter.remap", "config": config, "inputs": {"in": "s.weights"}},
-            {"id": "o", "type": "sink.null", "inputs": {"in": "r.out"}}]})
+        filter_graph("filter.remap", config, "r")
 
 
 def test_mirror_swaps_every_arkit_left_right_pair():

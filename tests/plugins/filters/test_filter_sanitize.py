@@ -9,7 +9,7 @@ from facegraph.values.face import Expression, FaceExpression, Pose
 from facegraph.plugins.filters.channels import Sanitizer
 from facegraph.engine.testing import run_node, stamped
 
-from tests.plugins.filter_support import expression, pose, weights
+from tests.support.filters import expression, pose, weights
 
 NODES = {
     "filter.one_euro": {}, "filter.ema": {}, "filter.remap": {}, "filter.mirror": {}, "filter.hold": {},

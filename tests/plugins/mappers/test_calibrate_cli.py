@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[3]
+from tests.support import REPO
 FPS = 8   # frames a second of the clip: 1/8 s is exact, so the routine's phase edges fall on frames
 pytestmark = pytest.mark.requires_model
 

@@ -14,8 +14,8 @@ from facegraph.plugins.mappers import adapt, calibration
 from facegraph.plugins.mappers.mapper_files import MapperFileError, load_onnx_mapper, mapper_from_model
 from facegraph.plugins.mappers.mlp import MlpMapper
 from facegraph.plugins.training.trainer import error_report
-from tests.plugins.mapper_helpers import expression
-from tests.plugins.mappers.calibration_helpers import (INPUTS, REGRESSOR, SHAPES, holds, person, poses,
+from tests.support.mappers import expression
+from tests.support.calibration import (INPUTS, REGRESSOR, SHAPES, holds, person, poses,
                                                       sparse_weights, trained_face, write_mapper)
 
 PROMPTED = ["jaw open", "smile", "eyes closed"]   # calibration_helpers.poses' default
@@ -85,7 +85,7 @@ def test_a_pose_held_still_at_neutral_is_not_enough_movement(mapper):
 
 
 def test_a_mapper_without_a_solve_cannot_be_calibrated(tmp_path):
-    from tests.plugins.mapper_helpers import random_mlp
+    from tests.support.mappers import random_mlp
 
     path = tmp_path / "mlp.onnx"
     random_mlp(path)

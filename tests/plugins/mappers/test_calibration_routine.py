@@ -9,8 +9,8 @@ from facegraph.engine.packet import Packet
 from facegraph.plugins.mappers import calibration
 from facegraph.plugins.mappers.calibration_sink import CalibrationSession
 from facegraph.plugins.mappers.routine import Routine
-from tests.plugins.mapper_helpers import expression
-from tests.plugins.mappers.calibration_helpers import INPUTS, REGRESSOR, SHAPES, poses, trained_face, write_mapper
+from tests.support.calibration import INPUTS, REGRESSOR, SHAPES, poses, trained_face, write_mapper
+from tests.support.mappers import expression
 
 FPS = 10
 

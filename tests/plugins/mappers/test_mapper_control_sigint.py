@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import signal
 import socket
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -18,8 +16,8 @@ from onnx import TensorProto, helper, numpy_helper
 from pythonosc.osc_message import OscMessage
 from pythonosc.osc_message_builder import OscMessageBuilder
 
-from tests.plugins.mapper_helpers import random_mlp
-from tests.support import free_port
+from tests.support import free_port, start_facegraph
+from tests.support.mappers import random_mlp
 
 
 def loop_model(path: Path) -> None:
@@ -60,12 +58,11 @@ def test_ctrl_c_after_hostile_loads_exits_130_without_a_traceback(tmp_path):
     graph.write_text(f"""version: 1
 mode: live
 nodes:
-  - {{id: rx, type: source.zmq, config: {{endpoint: "tcp://127.0.0.1:{free_port()}", bind: true, type: Expression}}}}
+  - {{id: rx, type: source.zmq, config: {{endpoint: "tcp://127.0.0.1:{free_port(socket.SOCK_STREAM)}", bind: true, type: Expression}}}}
   - {{id: rig, type: mapper.mlp, inputs: {{expression: rx.out}}, config: {{model: {tmp_path / 'a.onnx'}, control_port: {control}}}}}
   - {{id: out, type: sink.null, inputs: {{in: rig.weights}}}}
 """)
-    exe = Path(sys.executable).with_name("facegraph")
-    proc = subprocess.Popen([str(exe), "run", str(graph)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = start_facegraph("run", graph)
     try:
         replies, deadline = [], time.monotonic() + 30
         while not replies and time.monotonic() < deadline:   # the port answers once the graph runs

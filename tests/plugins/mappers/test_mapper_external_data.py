@@ -9,7 +9,7 @@ import onnx
 import pytest
 
 from facegraph.plugins.mappers.mapper_files import MapperFileError, load_onnx_mapper
-from tests.plugins.mapper_helpers import random_mlp, reference
+from tests.support.mappers import random_mlp, reference
 
 
 def point(tensor, location: str) -> None:

@@ -4,7 +4,6 @@ The models have random weights: this tests plumbing (which mapping produced each
 """
 
 import socket
-import threading
 import time
 
 import numpy as np
@@ -14,15 +13,10 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 
 from facegraph.engine import build_graph
 from facegraph.engine.errors import FacegraphError
-from facegraph.engine.testing import TESTING_TYPES, source
+from facegraph.engine.testing import TESTING_TYPES, Running, source
 from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
-from tests.plugins.mapper_helpers import COEFFS, expression, random_mlp
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from tests.support import finished, free_port
+from tests.support.mappers import COEFFS, expression, random_mlp
 
 
 def send(port: int, address: str, *args, timeout: float = 5.0) -> OscMessage:
@@ -37,13 +31,6 @@ def send(port: int, address: str, *args, timeout: float = 5.0) -> OscMessage:
     return OscMessage(data)
 
 
-def wait_for(predicate, timeout: float = 10.0) -> None:
-    end = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < end, "timed out"
-        time.sleep(0.01)
-
-
 @pytest.fixture
 def models(tmp_path):
     paths = {name: tmp_path / f"{name}.onnx" for name in ("a", "b", "other")}
@@ -56,37 +43,32 @@ def models(tmp_path):
 
 
 def test_swap_good_file_then_refuse_bad_ones(models):
-    port = free_udp_port()
+    port = free_port()
     x = np.linspace(-1, 1, len(COEFFS)).astype(np.float32)
-    graph = build_graph({"version": 1, "mode": "live", "nodes": [
+    with Running([
         source("src", [expression(x)] * 300, "Expression", 100),
         {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "src.out"},
          "config": {"model": str(models["a"]), "control_port": port}},
-        {"id": "out", "type": "testing.collect", "inputs": {"in": "rig.weights"}},
-    ]}, extra_types=TESTING_TYPES)
-    result = {}
-    runner = threading.Thread(target=lambda: result.setdefault("r", graph.run()))
-    runner.start()
-    got = graph.nodes["out"].received
-    wait_for(lambda: len(got) >= 5)
+    ], "rig.weights", mode="live") as run:
+        got = run.packets
+        run.wait_for(lambda: len(got) >= 5, timeout=10)
 
-    before = len(got)
-    reply = send(port, "/facegraph/mapper/rig/load", str(models["b"]))
-    after = len(got)
-    assert reply.address == "/facegraph/mapper/rig/loaded" and reply.params == [str(models["b"])]
-    wait_for(lambda: len(got) >= after + 5)
+        before = len(got)
+        reply = send(port, "/facegraph/mapper/rig/load", str(models["b"]))
+        after = len(got)
+        assert reply.address == "/facegraph/mapper/rig/loaded" and reply.params == [str(models["b"])]
+        run.wait_for(lambda: len(got) >= after + 5, timeout=10)
 
-    bad = send(port, "/facegraph/mapper/rig/load", str(models["broken"]))
-    assert bad.address == "/facegraph/mapper/rig/error" and "not a readable ONNX model" in bad.params[0]
-    wrong = send(port, "/facegraph/mapper/rig/load", str(models["other"]))
-    assert ("type mismatch: expected Expression[deep3d.bfm09_expression64], found "
-            "Expression[mediapipe.blendshapes52]") in wrong.params[0]
-    unknown = send(port, "/facegraph/mapper/nobody/load", "x")
-    assert unknown.address == "/facegraph/mapper/rig/error" and "unknown address" in unknown.params[0]
-    settled = len(got)
-    wait_for(lambda: len(got) >= settled + 5)
-    runner.join(timeout=20)
-    assert not runner.is_alive()
+        bad = send(port, "/facegraph/mapper/rig/load", str(models["broken"]))
+        assert bad.address == "/facegraph/mapper/rig/error" and "not a readable ONNX model" in bad.params[0]
+        wrong = send(port, "/facegraph/mapper/rig/load", str(models["other"]))
+        assert ("type mismatch: expected Expression[deep3d.bfm09_expression64], found "
+                "Expression[mediapipe.blendshapes52]") in wrong.params[0]
+        unknown = send(port, "/facegraph/mapper/nobody/load", "x")
+        assert unknown.address == "/facegraph/mapper/rig/error" and "unknown address" in unknown.params[0]
+        settled = len(got)
+        run.wait_for(lambda: len(got) >= settled + 5, timeout=10)
+        result = finished(run, 20)
 
     a = load_onnx_mapper(models["a"], "numpy").run(x)
     b = load_onnx_mapper(models["b"], "numpy").run(x)
@@ -95,8 +77,8 @@ def test_swap_good_file_then_refuse_bad_ones(models):
     assert all(np.allclose(v, a, atol=1e-6) for v in values[:before])
     assert all(np.allclose(v, b, atol=1e-6) for v in values[after + 1:])   # the bad files changed nothing
     assert sum(not (np.allclose(v, a, atol=1e-6) or np.allclose(v, b, atol=1e-6)) for v in values) == 0
-    assert result["r"].exit_code == 0
-    assert result["r"].stats.to_dict()["nodes"]["rig"]["errors"] == 2   # the two refused files are counted
+    assert result.exit_code == 0
+    assert result.stats.to_dict()["nodes"]["rig"]["errors"] == 2   # the two refused files are counted
 
 
 def test_control_port_in_use_is_a_start_error(models):
@@ -118,32 +100,28 @@ def test_the_control_port_loads_only_from_the_mappers_folder_and_the_allowed_one
     elsewhere.mkdir()
     random_mlp(elsewhere / "c.onnx", seed=4)
     (models["a"].parent / "up").symlink_to(elsewhere, target_is_directory=True)
-    port = free_udp_port()
+    port = free_port()
     x = np.zeros(len(COEFFS), np.float32)
-    graph = build_graph({"version": 1, "mode": "live", "nodes": [
+    with Running([
         source("src", [expression(x)] * 200, "Expression", 100),
         {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "src.out"},
          "config": {"model": str(models["a"]), "control_port": port, "control_host": "0.0.0.0"}},
-        {"id": "out", "type": "testing.collect", "inputs": {"in": "rig.weights"}},
-    ]}, extra_types=TESTING_TYPES)
-    runner = threading.Thread(target=graph.run)
-    runner.start()
-    wait_for(lambda: len(graph.nodes["out"].received) >= 2)
-    for path in (elsewhere / "c.onnx", models["a"].parent / "up" / "c.onnx", "/etc/hostname"):
-        reply = send(port, "/facegraph/mapper/rig/load", str(path))
-        assert reply.address == "/facegraph/mapper/rig/error"
-        assert "outside the folders this mapper may load from" in reply.params[0], reply.params
-    assert send(port, "/facegraph/mapper/rig/load", str(models["b"])).address == "/facegraph/mapper/rig/loaded"
-    runner.join(timeout=20)
+    ], "rig.weights", mode="live") as run:
+        run.wait_for(lambda: len(run.packets) >= 2, timeout=10)
+        for path in (elsewhere / "c.onnx", models["a"].parent / "up" / "c.onnx", "/etc/hostname"):
+            reply = send(port, "/facegraph/mapper/rig/load", str(path))
+            assert reply.address == "/facegraph/mapper/rig/error"
+            assert "outside the folders this mapper may load from" in reply.params[0], reply.params
+        assert send(port, "/facegraph/mapper/rig/load", str(models["b"])).address == "/facegraph/mapper/rig/loaded"
+        finished(run, 20)
     assert any("listens beyond this machine" in r.getMessage() for r in caplog.records)
 
-    graph = build_graph({"version": 1, "mode": "live", "nodes": [
+    with Running([
         source("src", [expression(x)] * 200, "Expression", 100),
         {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "src.out"},
          "config": {"model": str(models["a"]), "control_port": port, "control_allow": [str(elsewhere)]}},
-    ]}, extra_types=TESTING_TYPES)
-    runner = threading.Thread(target=graph.run)
-    runner.start()
-    time.sleep(0.2)
-    assert send(port, "/facegraph/mapper/rig/load", str(elsewhere / "c.onnx")).address == "/facegraph/mapper/rig/loaded"
-    runner.join(timeout=20)
+    ], mode="live") as run:
+        time.sleep(0.2)
+        reply = send(port, "/facegraph/mapper/rig/load", str(elsewhere / "c.onnx"))
+        assert reply.address == "/facegraph/mapper/rig/loaded"
+        finished(run, 20)

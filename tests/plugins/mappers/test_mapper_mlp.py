@@ -11,7 +11,7 @@ from facegraph.engine.errors import GraphError, GraphErrors
 from facegraph.engine.testing import TESTING_TYPES, run_node, source
 from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 from facegraph.plugins.mappers.mlp import MlpMapper
-from tests.plugins.mapper_helpers import COEFFS, RIG, expression, random_mlp, reference
+from tests.support.mappers import COEFFS, RIG, expression, mapper_graph, random_mlp, reference
 
 
 @pytest.fixture
@@ -117,11 +117,8 @@ def test_bad_model_files_are_validation_errors(tmp_path, kwargs, message):
     if message is None:  # a consistent 8 -> 2 model is fine
         assert load_onnx_mapper(path).output_names == ("a", "b")
         return
-    spec = {"version": 1, "nodes": [
-        source("src", [], "Expression"),
-        {"id": "rig", "type": "mapper.mlp", "inputs": {"expression": "src.out"}, "config": {"model": str(path)}}]}
     with pytest.raises(GraphError, match=r"node 'rig' \(mapper.mlp\) config 'model': .*m.onnx: " + message):
-        build_graph(spec, extra_types=TESTING_TYPES)
+        mapper_graph("mapper.mlp", {"model": str(path)})
 
 
 def test_output_shape_mismatch_with_output_names(tmp_path):

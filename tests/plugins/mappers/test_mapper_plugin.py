@@ -18,10 +18,10 @@ from facegraph.engine.registry import load_registry
 from facegraph.engine.testing import TESTING_TYPES, source
 from facegraph.values.arkit import NAMES
 from tests.conftest import run_facegraph
-from tests.plugins.mapper_helpers import expression
+from tests.support import FACS50, REPO
+from tests.support.mappers import expression
 
-PACKAGE = Path(__file__).resolve().parents[2] / "data" / "example_rig_plugin"
-FACS50 = Path(__file__).resolve().parents[3] / "graphs" / "rigs" / "facs50" / "rig.yaml"
+PACKAGE = REPO / "tests" / "data" / "example_rig_plugin"
 
 
 def install(target: Path) -> Path:

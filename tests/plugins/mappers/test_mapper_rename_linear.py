@@ -5,12 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
-from facegraph.engine.testing import TESTING_TYPES, run_node, source
+from facegraph.engine.testing import run_node
 from facegraph.plugins.mappers.linear import LinearMapper
 from facegraph.plugins.mappers.rename import RenameMapper
-from tests.plugins.mapper_helpers import COEFFS, expression
+from tests.support.mappers import COEFFS, expression, mapper_graph
 
 
 def test_rename_maps_names_with_gains_and_clamps():
@@ -36,16 +35,13 @@ def test_rename_face_largest_uses_meta_scale():
     ({"map": {"c0": "a", "c1": "a"}}, "two coefficients map to 'a'"),
     ({"map": {"c0": {"to": "a", "gain": "x"}}}, "config 'map.c0.gain': expected a finite number"),
     ({"map": {"c0": {"too": "a"}}}, "config 'map.c0': expected a target name"),
-    ({"map": {"c0": "a"}, "face": "biggest"}, "config 'face': expected largest, first or a track id"),
+    ({"map": {"c0": "a"}, "face": "biggest"}, "config 'face': expected largest, left, right, first or a track id"),
     ({"preset": "arkitt"}, "config 'preset': unknown preset 'arkitt'; did you mean 'arkit'? (known: arkit)"),
     ({"preset": "arkit", "map": {"jawOpen": "mouthClose"}}, "two coefficients map to 'mouthClose'"),
 ])
 def test_rename_config_mistakes(config, message):
-    spec = {"version": 1, "nodes": [
-        source("src", [], "Expression"),
-        {"id": "m", "type": "mapper.rename", "inputs": {"expression": "src.out"}, "config": config}]}
     with pytest.raises(GraphError, match="node 'm'") as info:
-        build_graph(spec, extra_types=TESTING_TYPES)
+        mapper_graph("mapper.rename", config, "m")
     assert message in str(info.value)
 
 
@@ -97,11 +93,8 @@ def test_linear_matrix_bias_clamp_json_and_npz(tmp_path):
 ])
 def test_linear_file_mistakes_are_validation_errors(tmp_path, overrides, message):
     path = _linear_file(tmp_path, **overrides)
-    spec = {"version": 1, "nodes": [
-        source("src", [], "Expression"),
-        {"id": "m", "type": "mapper.linear", "inputs": {"expression": "src.out"}, "config": {"path": str(path)}}]}
     with pytest.raises(GraphError, match=r"node 'm' \(mapper.linear\) config 'path': .*lin.json: " + message):
-        build_graph(spec, extra_types=TESTING_TYPES)
+        mapper_graph("mapper.linear", {"path": str(path)}, "m")
 
 
 def test_linear_with_a_regressor_refines_its_input_type(tmp_path):

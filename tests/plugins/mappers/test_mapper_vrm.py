@@ -5,13 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from facegraph.engine import build_graph
 from facegraph.engine.errors import GraphError
 from facegraph.values.face import Expression, FaceExpression
-from facegraph.engine.testing import TESTING_TYPES, run_graph, run_node, source
+from facegraph.engine.testing import run_graph, run_node, source
 from facegraph.values.arkit import NAMES
 from facegraph.plugins.mappers.vrm import VRM0, VRM1, VrmMapper
-from tests.plugins.mapper_helpers import SPEC_VRM0
+from tests.support.mappers import SPEC_VRM0, mapper_graph
 
 SPEC_VRM1 = ["blink", "blinkLeft", "blinkRight", "aa", "ih", "ou", "ee", "oh", "happy", "angry", "sad", "relaxed",
              "surprised"]
@@ -65,11 +64,8 @@ def test_joy_and_fun_partition_the_smile():
 
 
 def test_unknown_preset_is_one_line_with_the_nearest_name():
-    spec = {"version": 1, "nodes": [
-        source("src", [], "Expression"),
-        {"id": "vrm", "type": "mapper.vrm", "inputs": {"expression": "src.out"}, "config": {"preset": "vrm10"}}]}
     with pytest.raises(GraphError) as err:
-        build_graph(spec, extra_types=TESTING_TYPES)
+        mapper_graph("mapper.vrm", {"preset": "vrm10"}, "vrm")
     assert "\n" not in str(err.value) and "did you mean 'vrm1'" in str(err.value) and "node 'vrm'" in str(err.value)
 
 

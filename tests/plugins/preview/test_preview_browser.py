@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import threading
 import time
 from pathlib import Path
 from typing import ClassVar
@@ -17,12 +16,11 @@ import cv2
 import numpy as np
 import pytest
 
-from facegraph.engine import Field, Output, Schema, Source
+from facegraph.engine import Field, Output, Schema, Source, testing
 from facegraph.engine.ports import FRAME
-from tests.plugins.preview_support import Running, Steered, browser_or_skip, wait_for
-from tests.support import free_port
+from tests.support import REPO, free_port
+from tests.support.preview import Running, Steered, browser_or_skip, wait_for
 
-REPO = Path(__file__).resolve().parents[3]
 BACKGROUND = np.array([0x42, 0x3c, 0x3a])   # the 3D view's clear colour, BGR
 
 
@@ -247,13 +245,12 @@ def test_a_sine_graphs_bars_equal_its_packets(page):
         assert page.text_content("#fps") != "–"
 
 
-class PreviewGraph:
-    """`facegraph preview GRAPH --calibration NAME` in a thread: the graph with the preview inserted as the command
-    inserts it, a short routine (two poses, brief holds) on the page."""
+class PreviewGraph(testing.Running):
+    """`facegraph preview GRAPH --calibration NAME` in the background (engine/testing.py's Running): the graph with
+    the preview inserted as the command inserts it, a short routine (two poses, brief holds) on the page."""
 
     def __init__(self, graph: dict, name: str):
         from facegraph.engine.graph import build_graph
-        from facegraph.engine.runtime import Runtime
         from facegraph.engine.spec import spec_from_dict
         from facegraph.plugins.preview.insert import PreviewOptions, insert_preview
 
@@ -261,19 +258,10 @@ class PreviewGraph:
         preview = insert_preview(spec, build_graph(spec, extra_types=[Performer]), PreviewOptions(calibration=name))
         preview.config.update(calibration_poses=["jaw open", "smile"], calibration_countdown=0.8,
                               calibration_hold=1.0, jpeg_fps=2)
-        self.runtime = Runtime(build_graph(spec, extra_types=[Performer]))
-        self.thread = threading.Thread(target=self.runtime.run, daemon=True)
-        self.thread.start()
+        super().__init__(build_graph(spec, extra_types=[Performer]))
         node = self.runtime.graph.nodes[preview.id]
         wait_for(lambda: hasattr(node, "url") or not self.thread.is_alive(), "the preview never opened", 60)
         self.url = node.url
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.runtime.request_stop()
-        self.thread.join(10)
 
 
 class Performer(Source):

@@ -3,11 +3,9 @@ the rig it serves, its config errors and `facegraph preview`'s wiring."""
 
 from __future__ import annotations
 
-import base64
 import http.client
 import json
 import logging
-import os
 import socket
 from pathlib import Path
 
@@ -23,10 +21,9 @@ from facegraph.plugins.preview.insert import PreviewOptions, insert_preview
 from facegraph.plugins.preview.rig_asset import load_rig_asset
 from facegraph.plugins.rigs.rig import RigError
 
-from tests.plugins.preview_support import Running, Steered, wait_for
-from tests.plugins.rig_helpers import write_gltf_rig, write_obj_rig
-
-REPO = Path(__file__).resolve().parents[3]
+from tests.support import REPO, start_facegraph
+from tests.support.preview import Running, Steered, raw_websocket, wait_for
+from tests.support.rigs import write_gltf_rig, write_obj_rig
 
 
 def preview_spec(bucket: str, mode: str = "live", source: dict | None = None, **config) -> dict:
@@ -44,25 +41,6 @@ def get(port: int, path: str = "/", host: str | None = None, origin: str | None 
     conn.request("GET", path, headers=headers)
     response = conn.getresponse()
     return response.status, response.read(), dict(response.getheaders())
-
-
-def raw_websocket(port: int, host: str, origin: str | None) -> tuple[socket.socket, str]:
-    """A WebSocket handshake by hand (any Host, no Origin); returns the socket and the status line."""
-    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)   # before connecting: a small window, soon full
-    sock.settimeout(10)
-    sock.connect(("127.0.0.1", port))
-    key = base64.b64encode(os.urandom(16)).decode()
-    lines = [f"GET /ws HTTP/1.1", f"Host: {host}", "Upgrade: websocket", "Connection: Upgrade",
-             f"Sec-WebSocket-Key: {key}", "Sec-WebSocket-Version: 13"] + ([f"Origin: {origin}"] if origin else [])
-    sock.sendall(("\r\n".join(lines) + "\r\n\r\n").encode())
-    head = b""
-    while b"\r\n\r\n" not in head:
-        chunk = sock.recv(1)
-        if not chunk:
-            break
-        head += chunk
-    return sock, head.split(b"\r\n", 1)[0].decode()
 
 
 def messages_until(ws, kind: str, limit: int = 500) -> dict:
@@ -235,7 +213,7 @@ def test_the_preview_command_refuses_another_host_without_remote(cli):
 
 
 def test_a_missing_browser_skips_but_fails_where_it_is_required(monkeypatch):
-    from tests.plugins import preview_support
+    from tests.support import preview as preview_support
 
     monkeypatch.setattr(preview_support, "CHROMIUM", "/nonexistent/chromium")
     monkeypatch.setattr(preview_support.shutil, "which", lambda name: None)
@@ -287,15 +265,12 @@ def read_port(proc, until: str) -> int:
 
 def test_facegraph_preview_serves_the_page_of_a_graph_until_ctrl_c(tmp_path):
     import signal
-    import subprocess
-    import sys
 
     graph = tmp_path / "sine.yaml"
     graph.write_text("version: 1\nmode: live\nnodes:\n"
                      "  - {id: src, type: source.sine, config: {names: [jawOpen], fps: 30}}\n"
                      "  - {id: out, type: sink.null, inputs: {in: src.weights}}\n")
-    proc = subprocess.Popen([str(Path(sys.executable).with_name("facegraph")), "preview", str(graph)],
-                            stderr=subprocess.PIPE, text=True)
+    proc = start_facegraph("preview", graph, stdout=None)
     try:
         port = read_port(proc, "preview at http://127.0.0.1:")
         assert get(port)[0] == 200
@@ -375,16 +350,13 @@ def test_running_out_of_descriptors_waits_instead_of_ending_the_server(monkeypat
 
 def test_hold_keeps_the_page_of_a_finished_graph_up_with_its_last_frame(tmp_path):
     import signal
-    import subprocess
-    import sys
     import time
 
     graph = tmp_path / "short.yaml"
     graph.write_text("version: 1\nmode: live\nnodes:\n"
                      "  - {id: src, type: source.sine, config: {names: [jawOpen], fps: 30, count: 5}}\n"
                      "  - {id: out, type: sink.null, inputs: {in: src.weights}}\n")
-    proc = subprocess.Popen([str(Path(sys.executable).with_name("facegraph")), "preview", str(graph), "--hold"],
-                            stderr=subprocess.PIPE, text=True)
+    proc = start_facegraph("preview", graph, "--hold", stdout=None)
     try:
         port = read_port(proc, "the page stays up")   # 5 frames take 0.2 s: the graph ends first
         time.sleep(0.3)

@@ -8,16 +8,9 @@ import pytest
 from facegraph.plugins.rigs.people import (MAX_SHIFT, PERFORMER_STREAM, RMS_SHIFT, TRAINING_STREAM, face_size,
                                            varied_person)
 from facegraph.plugins.rigs.render import Renderer
-from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.rigs.view import View
 from facegraph.plugins.training.dataset import PeopleSpec, build_features
 from facegraph.plugins.training.stage1 import resolve
-from tests.support import FACS50
-
-
-@pytest.fixture(scope="module")
-def rig():
-    return load_rig(FACS50)
 
 
 def test_a_person_is_a_bounded_smooth_change_of_shape_and_colour(rig):

@@ -5,16 +5,14 @@ normals (the code Renderer.render_vertices used before raster.py), so they stay 
 when Renderer calls raster.py itself.
 """
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from facegraph.plugins.rigs import raster
 from facegraph.plugins.rigs.render import Renderer, rasterize, visible_fragments
 from facegraph.plugins.rigs.rig import load_rig
+from tests.support import FACS50
 
-FACS50 = Path(__file__).resolve().parents[3] / "graphs" / "rigs" / "facs50" / "rig.yaml"
 GREY = np.array([127, 127, 127], np.uint8)
 
 

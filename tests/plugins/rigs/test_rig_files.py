@@ -9,7 +9,7 @@ import pytest
 from facegraph.plugins.rigs.gltf import read_gltf
 from facegraph.plugins.rigs.obj import read_obj
 from facegraph.plugins.rigs.rig import RigError, load_rig
-from tests.plugins.rig_helpers import COLORS, LIFT, QUAD, QUAD_TRIS, WIDEN, rig_yaml, write_gltf_rig, write_obj_rig
+from tests.support.rigs import COLORS, LIFT, QUAD, QUAD_TRIS, WIDEN, rig_yaml, write_gltf_rig, write_obj_rig
 
 
 def test_gltf_rig_loads_positions_colours_and_named_targets(tmp_path):

@@ -13,9 +13,10 @@ from facegraph.plugins.rigs.obj import read_obj
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import RigError, load_rig
 from facegraph.plugins.training.sampling import sample_weights
-from tests.plugins.face_support import model_ready
+from tests.support import REPO
+from tests.support.face import model_ready
 
-FOLDER = Path(__file__).resolve().parents[3] / "graphs" / "rigs" / "ict52"
+FOLDER = REPO / "graphs" / "rigs" / "ict52"
 NPZ = Path("/work/shared/rigs/ict-facekit/ict_facekit.npz")   # the source data (not in the repository)
 OPPOSING = [("jawLeft", "jawRight"), ("mouthLeft", "mouthRight"), ("mouthPucker", "mouthClose"),
             ("mouthPress_L", "jawOpen"), ("mouthPress_R", "jawOpen"), ("eyeLookOut_L", "eyeLookOut_R")] + [

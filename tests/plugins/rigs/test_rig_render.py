@@ -1,7 +1,6 @@
 """Renderer and the facs50 sample rig: determinism, z-buffer, each shape moves its region, `rig render`."""
 
 import json
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -9,9 +8,9 @@ import pytest
 
 from facegraph.plugins.rigs.render import Renderer, rasterize
 from facegraph.plugins.rigs.rig import load_rig
-from tests.plugins.rig_helpers import write_gltf_rig
+from tests.support import FACS50
+from tests.support.rigs import write_gltf_rig
 
-FACS50 = Path(__file__).resolve().parents[3] / "graphs" / "rigs" / "facs50" / "rig.yaml"
 UPPER = {"brow", "eye", "gaze", "nose"}
 LOWER = {"mouth", "jaw", "chin"}
 

@@ -1,15 +1,13 @@
 """The real tracker (plugins/face, MediaPipe-equivalent) finds the facs50 sample rig and reads its shapes."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
-from tests.plugins.face_support import model_ready
+from tests.support import FACS50
+from tests.support.face import model_ready
 
-FACS50 = Path(__file__).resolve().parents[3] / "graphs" / "rigs" / "facs50" / "rig.yaml"
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,6 @@ render, a UDP socket as the VMC receiver) and video_to_maya.yaml (a video of rig
 
 from __future__ import annotations
 
-import socket
-
 import cv2
 import numpy as np
 import pytest
@@ -16,9 +14,9 @@ from facegraph.engine.spec import apply_overrides, load_spec
 from facegraph.plugins.rigs.render import Renderer
 from facegraph.plugins.rigs.rig import load_rig
 from tests.fakes.maya_server import FakeMayaServer
-from tests.plugins.face_support import REPO, model_ready
-
-RIG = REPO / "graphs" / "rigs" / "facs50" / "rig.yaml"
+from tests.fakes.osc_receiver import datagrams
+from tests.support import FACS50, REPO
+from tests.support.face import model_ready, webcam_spec
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -27,39 +25,27 @@ def model():
 
 
 def render(weights: dict[str, float], size: int = 256) -> np.ndarray:
-    rig = load_rig(RIG)
+    rig = load_rig(FACS50)
     return Renderer.for_rig(rig, size).render(rig.weights_vector(weights))
 
 
-def test_webcam_rig_vmc_sends_the_rig_weights(tmp_path, monkeypatch):
+def test_webcam_rig_vmc_sends_the_rig_weights(tmp_path, monkeypatch, udp):
     monkeypatch.chdir(REPO)  # the mapper path is relative to the repository
     image = tmp_path / "jaw.png"
     cv2.imwrite(str(image), render({"AU27": 1.0}))
-    receiver = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    receiver.bind(("127.0.0.1", 0))
-    spec = load_spec(REPO / "graphs" / "webcam_rig_vmc.yaml")
+    spec = webcam_spec("webcam_rig_vmc.yaml", 10, image)
     assert [n.type for n in spec.nodes][3:6] == ["mapper.mlp", "filter.one_euro", "filter.hold"]
-    cam = spec.node("cam")
-    cam.type, cam.config = "source.image", {"path": str(image), "fps": 30, "repeat": 10}
     neutral = tmp_path / "neutral.png"
     cv2.imwrite(str(neutral), render({}))     # renders of the rig are read against the rig's neutral
-    apply_overrides(spec, [f"osc.port={receiver.getsockname()[1]}", f"expr.neutral_image={neutral}"])
-    try:
-        result = build_graph(spec).run()
-        assert result.exit_code == 0, result.message
-        values: dict[str, list[float]] = {}
-        receiver.settimeout(0.5)
-        while True:
-            try:
-                data = receiver.recv(65536)
-            except TimeoutError:
-                break
-            for item in OscBundle(data):
-                if isinstance(item, OscMessage) and item.address == "/VMC/Ext/Blend/Val":
-                    values.setdefault(item.params[0], []).append(item.params[1])
-    finally:
-        receiver.close()
-    names = load_rig(RIG).names
+    apply_overrides(spec, [f"osc.port={udp.getsockname()[1]}", f"expr.neutral_image={neutral}"])
+    result = build_graph(spec).run()
+    assert result.exit_code == 0, result.message
+    values: dict[str, list[float]] = {}
+    for data in datagrams(udp):
+        for item in OscBundle(data):
+            if isinstance(item, OscMessage) and item.address == "/VMC/Ext/Blend/Val":
+                values.setdefault(item.params[0], []).append(item.params[1])
+    names = load_rig(FACS50).names
     assert set(values) == set(names)                                   # the rig's names, not ARKit's
     last = {n: v[-1] for n, v in values.items()}
     assert last["AU27"] > 0.3                                          # the mouth-stretch (jaw open) render reads as such
@@ -74,7 +60,7 @@ def test_video_to_maya_keys_every_frame(tmp_path, monkeypatch):
     for i in range(8):
         writer.write(render({"AU27": i / 7}))
     writer.release()
-    names = load_rig(RIG).names
+    names = load_rig(FACS50).names
     with FakeMayaServer({"facs50_blendShape": list(names)}) as maya:
         spec = load_spec(REPO / "graphs" / "video_to_maya.yaml")
         assert spec.node("maya").config["blendshape"] == "facs50_blendShape"
@@ -97,9 +83,9 @@ def test_the_committed_mapper_fits_the_committed_rig():
     from facegraph.plugins.face.regressor_geometry import OFFSET_NAMES
     from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 
-    folder = RIG.parent
+    folder = FACS50.parent
     mapper = load_onnx_mapper(folder / "mapper.onnx")
-    assert mapper.output_names == load_rig(RIG).names                 # retrain after renaming shapes
+    assert mapper.output_names == load_rig(FACS50).names                 # retrain after renaming shapes
     assert mapper.input_names == OFFSET_NAMES + LOOK_NAMES and mapper.regressor == SET_NAME   # offsets + appearance
     report = json.loads((folder / "report.json").read_text())
     assert report["rig"] == "facs50" and report["samples"]["requested"] == 20000

@@ -23,17 +23,13 @@ from facegraph.plugins.training.step_progress import Progress
 from facegraph.plugins.training.stage1 import Stage1, resolve
 from facegraph.plugins.training.trainer import DataOptions, DataSet, make_dataset
 from tests.fakes.rendering_maya import rendering_maya_server
-from tests.plugins.face_support import model_ready
 from tests.support import FACS50, REPO, facs50_geometry
+from tests.support.face import model_ready
+
 
 @pytest.fixture(scope="module", autouse=True)
 def model():
     return model_ready()
-
-
-@pytest.fixture(scope="module")
-def rig():
-    return load_rig(FACS50)
 
 
 @pytest.fixture(scope="module")

@@ -17,21 +17,14 @@ from facegraph.engine.errors import FacegraphError, GraphError
 from facegraph.plugins.face import regressor_deep3d as deep3d, regressor_tddfa as tddfa
 from facegraph.plugins.mappers.mapper_files import load_onnx_mapper
 from facegraph.plugins.rigs.render import Renderer
-from facegraph.plugins.rigs.rig import load_rig
 from facegraph.plugins.training.stage1 import Stage1, resolve
-from tests.plugins.face_support import model_ready
-from tests.plugins.face_support import stand_in
 from tests.support import FACS50
+from tests.support.face import model_ready, stand_in
 
 
 @pytest.fixture(scope="module", autouse=True)
 def model():
     return model_ready()
-
-
-@pytest.fixture(scope="module")
-def rig():
-    return load_rig(FACS50)
 
 
 def test_deep3d_stage1_gives_the_expression_slice_of_the_node(tmp_path, rig):
