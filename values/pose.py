@@ -40,6 +40,16 @@ def rotation_to_vector(rotation: np.ndarray) -> np.ndarray:
     return q[1:] / sin_half * angle
 
 
+def quaternion_xyzw(rotation: np.ndarray) -> tuple[float, float, float, float]:
+    """The unit quaternion (x, y, z, w), w >= 0, of a rotation matrix."""
+    v = rotation_to_vector(rotation)
+    angle = float(np.linalg.norm(v))
+    if angle < 1e-12:
+        return (0.0, 0.0, 0.0, 1.0)
+    axis = v / angle * np.sin(angle / 2)
+    return (float(axis[0]), float(axis[1]), float(axis[2]), float(np.cos(angle / 2)))
+
+
 def vector_to_rotation(vector: np.ndarray) -> np.ndarray:
     """Rotation vector -> rotation matrix (Rodrigues' formula)."""
     v = np.asarray(vector, np.float64)

@@ -21,6 +21,7 @@ import numpy as np
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
 from facegraph.plugins.blender.runtime import find_blender, run_script
 from facegraph.values.ports import WEIGHTS
+from facegraph.values.pose import quaternion_xyzw
 
 log = logging.getLogger("facegraph")
 
@@ -30,21 +31,11 @@ WORKER = Path(__file__).with_name("keyframes_worker.py")
 TO_BLENDER = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 
-def quaternion(rotation: np.ndarray) -> np.ndarray:
-    """(w, x, y, z) of a rotation matrix, w >= 0."""
-    m = np.asarray(rotation, np.float64)
-    w = np.sqrt(max(0.0, 1.0 + m[0, 0] + m[1, 1] + m[2, 2])) / 2.0
-    x = np.copysign(np.sqrt(max(0.0, 1.0 + m[0, 0] - m[1, 1] - m[2, 2])) / 2.0, m[2, 1] - m[1, 2])
-    y = np.copysign(np.sqrt(max(0.0, 1.0 - m[0, 0] + m[1, 1] - m[2, 2])) / 2.0, m[0, 2] - m[2, 0])
-    z = np.copysign(np.sqrt(max(0.0, 1.0 - m[0, 0] - m[1, 1] + m[2, 2])) / 2.0, m[1, 0] - m[0, 1])
-    q = np.array([w, x, y, z])
-    return q / np.linalg.norm(q)
-
-
 def head_quaternion(pose) -> np.ndarray:
-    """The head's rotation in Blender's axes: turning toward the subject's left is + about Z, nodding down
-    + about X... as the pose's rotation conjugated into Blender's frame."""
-    return quaternion(TO_BLENDER @ np.asarray(pose.rotation, np.float64) @ TO_BLENDER.T)
+    """(w, x, y, z) of the head's rotation in Blender's axes (the pose's rotation conjugated into them):
+    turning toward the subject's left is + about Blender's Z."""
+    x, y, z, w = quaternion_xyzw(TO_BLENDER @ np.asarray(pose.rotation, np.float64) @ TO_BLENDER.T)
+    return np.array([w, x, y, z])
 
 
 class BlenderSink(Sink):

@@ -51,16 +51,6 @@ def fraction(rotation: np.ndarray, amount: float) -> np.ndarray:
     return vector_to_rotation(rotation_to_vector(rotation) * amount)
 
 
-def quaternion_xyzw(rotation: np.ndarray) -> tuple[float, float, float, float]:
-    """The unit quaternion (x, y, z, w), w >= 0, of a rotation matrix."""
-    v = rotation_to_vector(rotation)
-    angle = float(np.linalg.norm(v))
-    if angle < 1e-12:
-        return (0.0, 0.0, 0.0, 1.0)
-    axis = v / angle * math.sin(angle / 2)
-    return (float(axis[0]), float(axis[1]), float(axis[2]), math.cos(angle / 2))
-
-
 def live_link_angles(pose: Pose | None, gaze: Gaze | None) -> list[float]:
     """HeadYaw, HeadPitch, HeadRoll, LeftEyeYaw/Pitch/Roll, RightEyeYaw/Pitch/Roll in radians.
 

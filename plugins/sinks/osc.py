@@ -17,7 +17,8 @@ from facegraph.values.ports import WEIGHTS
 from facegraph.plugins.net.udp_peer import UdpPeer, describe
 from facegraph.plugins.rigs.rig import RigError
 
-from facegraph.plugins.sinks.head import eye_rotation, fraction, quaternion_xyzw, to_unity, usable_gaze, usable_pose
+from facegraph.plugins.sinks.head import eye_rotation, fraction, to_unity, usable_gaze, usable_pose
+from facegraph.values.pose import quaternion_xyzw
 from facegraph.plugins.sinks.vmc_avatar import STANDARD, AvatarError, rest_positions
 
 log = logging.getLogger("facegraph")
