@@ -5,6 +5,7 @@
 A graph, rig, mapper or calibration path may name /dev/zero (never ends: a mapper `load` of it
 reached 2.9 GB), a FIFO (blocks forever) or a folder; the file's type and size are checked
 before a byte is read, and the read stops one byte past the limit (a file may grow meanwhile).
+`check_output` is the matching check of a file sink's output path before it opens.
 """
 
 from __future__ import annotations
@@ -13,7 +14,20 @@ import os
 import stat
 from pathlib import Path
 
+from facegraph.engine.errors import NodeError
+
 MB = 1024 * 1024
+
+
+def check_output(path: str, overwrite: bool, expected: str) -> None:
+    """A sink's config 'path' before it writes: not a folder, and no existing file unless `overwrite`.
+
+    NodeError naming the field; `expected` says what the path should name ("a take file").
+    """
+    if os.path.isdir(path):
+        raise NodeError(f"config 'path': {path} is a folder, expected {expected}")
+    if os.path.exists(path) and not overwrite:
+        raise NodeError(f"config 'path': {path} exists; refusing to overwrite it (set overwrite: true)")
 
 
 class FileLimitError(OSError):

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
+from facegraph.engine.files import check_output
 from facegraph.plugins.blender.runtime import find_blender, run_script
 from facegraph.values.ports import WEIGHTS
 from facegraph.values.pose import quaternion_xyzw
@@ -69,10 +70,7 @@ class BlenderSink(Sink):
     def open(self, ctx):
         super().open(ctx)
         path = self.config.path
-        if os.path.isdir(path):
-            raise NodeError(f"config 'path': {path} is a folder, expected a .blend file")
-        if os.path.exists(path) and not self.config.overwrite:
-            raise NodeError(f"config 'path': {path} exists; refusing to overwrite it (set overwrite: true)")
+        check_output(path, self.config.overwrite, "a .blend file")
         if self.config.template and not os.path.isfile(self.config.template):
             raise NodeError(f"config 'template': no such file {self.config.template}")
         self.blender = find_blender()   # no Blender: one line now, not after a whole take

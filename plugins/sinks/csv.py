@@ -11,6 +11,7 @@ from datetime import datetime
 
 from facegraph.engine import ConfigError, Field, Input, NodeError, Schema, Sink
 from facegraph.engine.errors import FatalNodeError
+from facegraph.engine.files import check_output
 from facegraph.values.ports import WEIGHTS
 
 from facegraph.plugins.sinks.head import live_link_angles
@@ -79,10 +80,7 @@ class CsvSink(Sink):
     def open(self, ctx):
         super().open(ctx)
         path = self.config.path
-        if os.path.isdir(path):
-            raise NodeError(f"config 'path': {path} is a folder, expected a take file")
-        if os.path.exists(path) and not self.config.overwrite:
-            raise NodeError(f"config 'path': {path} exists; refusing to overwrite it (set overwrite: true)")
+        check_output(path, self.config.overwrite, "a take file")
         try:
             folder = os.path.dirname(path)
             if folder:
