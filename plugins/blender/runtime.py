@@ -49,19 +49,24 @@ def is_python(path: Path) -> bool:
     return path.name.lower().startswith("python")
 
 
+def command(blender: Path, script: Path, *args: str) -> list[str]:
+    """The command line that runs `script` with `args` in `blender` (the script reads them after "--" when
+    Blender's own executable runs it, else from sys.argv[1:])."""
+    if is_python(blender):
+        return [str(blender), str(script), *args]
+    return [str(blender), "--background", "--factory-startup", "--python-exit-code", "1",
+            "--python", str(script), "--", *args]
+
+
 def run_script(script: Path, job: dict, timeout: float = 600.0) -> dict:
     """Run `script` inside Blender with `job`; its result dict, or BlenderError with the script's one line."""
     blender = find_blender()
     with tempfile.TemporaryDirectory(prefix="facegraph-blender-") as tmp:
         job_file = Path(tmp) / "job.json"
         job_file.write_text(json.dumps(job), encoding="utf-8")
-        if is_python(blender):
-            command = [str(blender), str(script), str(job_file)]
-        else:
-            command = [str(blender), "--background", "--factory-startup", "--python-exit-code", "1",
-                       "--python", str(script), "--", str(job_file)]
         try:
-            done = subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+            done = subprocess.run(command(blender, script, str(job_file)), capture_output=True, text=True,
+                                  timeout=timeout)
         except subprocess.TimeoutExpired:
             raise BlenderError(f"Blender ({blender}) did not finish within {timeout:g} s") from None
         except OSError as exc:

@@ -31,18 +31,26 @@ def blender() -> Path:
 
 
 @pytest.fixture(scope="session")
-def bpy_run(blender):
-    """Run a few lines of bpy in that Blender; returns its stdout (a failing script fails the test)."""
-    def run(code: str, *args: str) -> str:
-        from facegraph.plugins.blender.runtime import is_python
+def bpy_script(blender, tmp_path_factory):
+    """A script file of bpy code that reads its arguments as `args`, run as facegraph runs Blender's."""
+    folder = tmp_path_factory.mktemp("bpy")
 
-        script = f"import sys\nargs = sys.argv[sys.argv.index('--') + 1:] if '--' in sys.argv else sys.argv[1:]\n{code}"
-        if is_python(blender):
-            command = [str(blender), "-c", script, *args]
-        else:
-            command = [str(blender), "--background", "--factory-startup", "--python-exit-code", "1",
-                       "--python-expr", script, "--", *args]
-        done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    def write(code: str) -> Path:
+        path = folder / f"script{len(list(folder.iterdir()))}.py"
+        path.write_text("import sys\nargs = sys.argv[sys.argv.index('--') + 1:] if '--' in sys.argv else sys.argv[1:]\n"
+                        + code, encoding="utf-8")
+        return path
+
+    return write
+
+
+@pytest.fixture(scope="session")
+def bpy_run(blender, bpy_script):
+    """Run a few lines of bpy in that Blender; returns its stdout (a failing script fails the test)."""
+    from facegraph.plugins.blender.runtime import command
+
+    def run(code: str, *args: str) -> str:
+        done = subprocess.run(command(blender, bpy_script(code), *args), capture_output=True, text=True, timeout=300)
         assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
         return done.stdout
 

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-import threading
-import time
 
 import pytest
 
@@ -50,17 +48,11 @@ addon.unregister()
 """
 
 
-def run_live(blender, layout: str, frames: int, tmp_path) -> tuple[dict, dict]:
-    from facegraph.plugins.blender.runtime import is_python
+def run_live(blender, bpy_script, layout: str, frames: int, tmp_path) -> tuple[dict, dict]:
+    from facegraph.plugins.blender.runtime import command
 
-    script = f"import sys\nargs = sys.argv[1:]\n{INSIDE_BLENDER}"
-    if is_python(blender):
-        command = [str(blender), "-c", script, str(ADDON), layout, str(frames)]
-    else:
-        script = script.replace("args = sys.argv[1:]", "args = sys.argv[sys.argv.index('--') + 1:]")
-        command = [str(blender), "--background", "--factory-startup", "--python-exit-code", "1",
-                   "--python-expr", script, "--", str(ADDON), layout, str(frames)]
-    blender_side = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    command_line = command(blender, bpy_script(INSIDE_BLENDER), str(ADDON), layout, str(frames))
+    blender_side = subprocess.Popen(command_line, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         port = None
         for line in blender_side.stdout:
@@ -88,8 +80,8 @@ def run_live(blender, layout: str, frames: int, tmp_path) -> tuple[dict, dict]:
 
 
 @pytest.mark.parametrize("layout", ["vmc", "arkit"])
-def test_the_addon_follows_a_live_graph_to_its_last_frame(blender, tmp_path, layout):
-    result, last = run_live(blender, layout, 40, tmp_path)
+def test_the_addon_follows_a_live_graph_to_its_last_frame(blender, bpy_script, tmp_path, layout):
+    result, last = run_live(blender, bpy_script, layout, 40, tmp_path)
     assert result["frames"] >= 30 and result["bad"] == 0   # UDP on loopback: all or nearly all 40 frames
     assert result["values"]["jawOpen"] == pytest.approx(last["jawOpen"], abs=1e-6)
     assert result["values"]["Blink_L"] == pytest.approx(last["eyeBlinkLeft"], abs=1e-6)   # through the name map
