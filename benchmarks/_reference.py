@@ -1,4 +1,5 @@
-"""Shared plumbing of the benchmarks: the MediaPipe reference venv, worker subprocesses, frame files."""
+"""Shared plumbing of the benchmarks: the MediaPipe reference venv, worker subprocesses, frame files, and the
+python-osc reference of OSC framing."""
 
 from __future__ import annotations
 
@@ -65,3 +66,19 @@ def summary_ms(seconds: list[float]) -> dict:
     ms = np.array(seconds) * 1000
     return {"median": round(float(np.median(ms)), 3), "p95": round(float(np.percentile(ms, 95)), 3),
             "mean": round(float(ms.mean()), 3), "frames": int(ms.size)}
+
+
+def python_osc_vmc_bundle(names, values):
+    """One VMC blendshape frame built with python-osc's builders (the reference for sink.osc's framing):
+    a /VMC/Ext/Blend/Val message per shape, then /VMC/Ext/Blend/Apply, in an immediate bundle."""
+    from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
+    from pythonosc.osc_message_builder import OscMessageBuilder
+
+    bundle = OscBundleBuilder(IMMEDIATELY)
+    for name, value in zip(names, values):
+        message = OscMessageBuilder(address="/VMC/Ext/Blend/Val")
+        message.add_arg(name)
+        message.add_arg(value)
+        bundle.add_content(message.build())
+    bundle.add_content(OscMessageBuilder(address="/VMC/Ext/Blend/Apply").build())
+    return bundle.build()

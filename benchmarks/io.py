@@ -40,6 +40,7 @@ import zmq
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # tests.fakes.maya_server
 
+from _reference import python_osc_vmc_bundle  # noqa: E402
 from facegraph.engine import build_graph  # noqa: E402
 from facegraph.values.weights import Weights  # noqa: E402
 from facegraph.plugins.net.maya_port import CommandPort, pack_commands, weight_calls  # noqa: E402
@@ -59,8 +60,6 @@ def weights52() -> Weights:
 
 # --- OSC ---------------------------------------------------------------------------------------
 def bench_osc(frames: int) -> dict:
-    from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
-    from pythonosc.osc_message_builder import OscMessageBuilder
     from pythonosc.udp_client import SimpleUDPClient
 
     sink_socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -80,14 +79,7 @@ def bench_osc(frames: int) -> dict:
     client = SimpleUDPClient("127.0.0.1", port)
     start = time.perf_counter()
     for _ in range(frames):
-        bundle = OscBundleBuilder(IMMEDIATELY)
-        for name, value in zip(w.names, w.values.tolist()):
-            msg = OscMessageBuilder(address="/VMC/Ext/Blend/Val")
-            msg.add_arg(name)
-            msg.add_arg(value)
-            bundle.add_content(msg.build())
-        bundle.add_content(OscMessageBuilder(address="/VMC/Ext/Blend/Apply").build())
-        client.send(bundle.build())
+        client.send(python_osc_vmc_bundle(w.names, w.values.tolist()))
     ref_s = time.perf_counter() - start
 
     spec = {"version": 1, "mode": "offline", "nodes": [

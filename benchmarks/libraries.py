@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from _reference import python_osc_vmc_bundle
 from facegraph.plugins.sinks.osc import OscSink
 from facegraph.values.arkit import NAMES
 from facegraph.values.weights import Weights
@@ -31,22 +32,12 @@ def per_call(function, count: int) -> float:
 
 
 def osc(frames: int) -> dict:
-    from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
-    from pythonosc.osc_message_builder import OscMessageBuilder
-
     weights = Weights(tuple(NAMES[1:]) + ("tongueOut",), np.linspace(0, 1, 52, dtype=np.float32))
     node = OscSink("osc", OscSink.config_schema.validate({"port": 9, "protocol": "vmc"}))
     node.open(None)
 
     def python_osc():
-        bundle = OscBundleBuilder(IMMEDIATELY)
-        for name, value in zip(weights.names, weights.values.tolist()):
-            message = OscMessageBuilder(address="/VMC/Ext/Blend/Val")
-            message.add_arg(name)
-            message.add_arg(value)
-            bundle.add_content(message.build())
-        bundle.add_content(OscMessageBuilder(address="/VMC/Ext/Blend/Apply").build())
-        return bundle.build().dgram
+        return python_osc_vmc_bundle(weights.names, weights.values.tolist()).dgram
 
     try:
         ours = per_call(lambda: node.datagrams(weights), frames)
