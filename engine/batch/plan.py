@@ -59,24 +59,22 @@ class Plan:
         return items + [f"{target}={Path(out_dir) / name}" for target, name in job.outputs.items()]
 
 
-def store_models(graph: Graph) -> tuple[str, ...]:
-    """The model-store entries the graph's nodes load: each field declaring `store_model` left empty."""
-    names = {}
+def _fields(graph: Graph):
+    """(node id, field name, Field) of every config field of the graph's nodes, in graph order."""
     for node_id in graph.order:
         for name, spec in type(graph.nodes[node_id]).config_schema.fields.items():
-            if spec.store_model and not getattr(graph.nodes[node_id].config, name):
-                names[spec.store_model] = None
-    return tuple(names)
+            yield node_id, name, spec
+
+
+def store_models(graph: Graph) -> tuple[str, ...]:
+    """The model-store entries the graph's nodes load: each field declaring `store_model` left empty."""
+    return tuple(dict.fromkeys(spec.store_model for node_id, name, spec in _fields(graph)
+                               if spec.store_model and not getattr(graph.nodes[node_id].config, name)))
 
 
 def file_fields(graph: Graph, kind: str) -> list[tuple[str, str]]:
     """(node id, field) of every config field declared `file=kind` ("read" or "write"), in graph order."""
-    found = []
-    for node_id in graph.order:
-        for name, spec in type(graph.nodes[node_id]).config_schema.fields.items():
-            if spec.file == kind:
-                found.append((node_id, name))
-    return found
+    return [(node_id, name) for node_id, name, spec in _fields(graph) if spec.file == kind]
 
 
 def _source(graph: Graph) -> tuple[str, str]:

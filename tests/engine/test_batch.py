@@ -215,3 +215,21 @@ def test_a_batch_stopped_by_a_signal_leaves_no_worker_running_and_no_traceback(t
     time.sleep(2.0)   # a worker still running would go on writing its take
     assert [p.stat().st_size for p in partial] == sizes
     assert len(clips) == 2
+
+
+def test_a_plan_names_the_store_models_its_nodes_load(clips, tmp_path, batch_graph):
+    """What a Ray batch ships: the model an empty `model` field stands for, once, and nothing for a given file."""
+    from facegraph.engine.batch.plan import make_plan
+    from facegraph.plugins.face.mediapipe.bundle import MODEL_NAME
+
+    inputs = [str(clips[0].parent / "*.avi")]
+    face = batch_graph("{id: mesh, type: landmarks.facemesh, inputs: {frame: src.frame}}",
+                       "{id: expr, type: regressor.blendshapes, inputs: {landmarks: mesh.landmarks}}",
+                       "{id: out, type: sink.jsonl, inputs: {in: expr.expression}, config: {path: o.jsonl}}")
+    assert make_plan(face, inputs, tmp_path / "a", []).store_models == (MODEL_NAME,)
+    task = tmp_path / "mine.task"
+    task.write_bytes(b"a bundle of the user's")
+    given = make_plan(face, inputs, tmp_path / "b", [f"mesh.model={task}", f"expr.model={task}"])
+    assert given.store_models == () and str(task) in given.reads.values()
+    plain = batch_graph("{id: out, type: sink.jsonl, inputs: {in: src.frame}, config: {path: o.jsonl}}", name="p.yaml")
+    assert make_plan(plain, inputs, tmp_path / "c", []).store_models == ()
