@@ -111,9 +111,7 @@ class Receiver:
         for _ in range(most):
             try:
                 data = self.sock.recv(MAX_DATAGRAM)
-            except (BlockingIOError, InterruptedError):
-                break
-            except OSError:
+            except OSError:   # BlockingIOError: nothing more waiting; any other error ends this poll too
                 break
             try:
                 messages = parse(data)

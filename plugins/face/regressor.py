@@ -131,8 +131,10 @@ def faces_of(regressor_cls: type[Regressor], packets: dict) -> tuple[list[FaceIn
 def with_box(expression: FaceExpression, face: FaceInput) -> FaceExpression:
     """The face's image box in meta["box"] (where it is in the frame: mapper seats, `face: largest`),
     unless the regressor put one there."""
+    if "box" in expression.meta:
+        return expression
     box = face.box
-    if box is None or "box" in expression.meta:
+    if box is None:
         return expression
     return dataclasses.replace(expression, meta={**expression.meta, "box": box})
 
